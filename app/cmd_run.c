@@ -82,22 +82,13 @@ static const char *CMD = "run";
 #define cli_error(...) do { if (tm_mpi_rank() == 0) cli_error(__VA_ARGS__); } while (0)
 
 /* Metrics reported per manoeuvre (a study's metric must be defined for every trial). */
-static const int STRAIGHT_METRICS[] = {
-    TM_M_OFFSET_FRONT, TM_M_OFFSET_REAR, TM_M_DEV_FRONT, TM_M_DEV_REAR, TM_M_SPEED_MAX,
-    TM_M_SPEED_MIN, TM_M_SPEED_MEAN, TM_M_SPEED_STD, TM_M_SLIP_LEFT, TM_M_SLIP_RIGHT,
-    TM_M_TORQUE_LEFT, TM_M_TORQUE_RIGHT, TM_M_SINKAGE_MEAN, TM_M_AWZ, TM_M_DISTANCE, TM_M_TIME, -1};
-static const int TURN_METRICS[] = {
-    TM_M_RADIUS_MEAN, TM_M_RADIUS_FIT, TM_M_DRIFT_MEAN, TM_M_SLIP_INNER, TM_M_SLIP_OUTER,
-    TM_M_TORQUE_INNER, TM_M_TORQUE_OUTER, TM_M_SPEED_MAX, TM_M_SPEED_MIN, TM_M_SPEED_MEAN,
-    TM_M_SPEED_STD, TM_M_SINKAGE_MEAN, TM_M_AWZ, TM_M_DISTANCE, TM_M_TIME, -1};
-
-#define MAX_MANEUVERS 3
+#define MAX_MANEUVERS 4
 
 typedef struct run_ctx {
     const tm_trial_setup *setups[MAX_MANEUVERS]; /* one per manoeuvre of the study */
     size_t n_setups;
     size_t n_metrics_each[MAX_MANEUVERS];
-    const int *metric_ids[MAX_MANEUVERS];
+    int metric_ids[MAX_MANEUVERS][TM_M_COUNT];
     size_t n_params;
     char psec[TM_MC_MAX_PARAMS][32];
     char pkey[TM_MC_MAX_PARAMS][64];
@@ -139,12 +130,8 @@ static tm_status worker_create(void *user, void **worker, tm_error *err)
     return TM_OK;
 }
 
-static const char *maneuver_word(tm_maneuver_type t)
-{
-    return t == TM_MANEUVER_STRAIGHT ? "straight" : t == TM_MANEUVER_TURN_FRONT ? "turn_front" : "turn_articulated";
-}
-
-int trial_write_trajectory(const char *path, const double *rec, size_t nrec, tm_error *err);
+int trial_write_trajectory(const tm_trial_setup *setup, const char *path, const double *rec,
+                           size_t nrec, tm_error *err);
 
 /* Run trial `trial` of every manoeuvre with the drawn params; with rec != NULL also write
  * its trajectories (rank 0, after the study). */
@@ -170,17 +157,17 @@ static tm_status run_one(run_ctx *c, run_worker *rw, uint64_t seed, uint64_t tri
             char path[4096];
             if (c->n_setups > 1)
                 snprintf(path, sizeof path, "%s/trajectory_%s_%llu.csv", c->out,
-                         maneuver_word(tm_trial_setup_maneuver(c->setups[m])->type), (unsigned long long)trial);
+                         tm_maneuver_name(tm_trial_setup_maneuver(c->setups[m])->type), (unsigned long long)trial);
             else
                 snprintf(path, sizeof path, "%s/trajectory_%llu.csv", c->out, (unsigned long long)trial);
-            if (trial_write_trajectory(path, rec, nrec, &e) != 0) {
+            if (trial_write_trajectory(c->setups[m], path, rec, nrec, &e) != 0) {
                 snprintf(r.message, sizeof r.message, "%.500s", e.message);
                 r.status = TM_EIO;
             }
         }
         free(rec);
         if (r.status != TM_OK) {
-            snprintf(msg, msg_len, "%s%s%s", c->n_setups > 1 ? maneuver_word(tm_trial_setup_maneuver(c->setups[m])->type) : "",
+            snprintf(msg, msg_len, "%s%s%s", c->n_setups > 1 ? tm_maneuver_name(tm_trial_setup_maneuver(c->setups[m])->type) : "",
                      c->n_setups > 1 ? ": " : "", r.message);
             return r.status;
         }
@@ -461,9 +448,16 @@ int cmd_run(int argc, char **argv)
     if (mlist) {
         snprintf(mbuf, sizeof mbuf, "%s", mlist);
         for (char *tok = strtok(mbuf, ", "); tok; tok = strtok(NULL, ", ")) {
-            if (nman == MAX_MANEUVERS || (strcmp(tok, "straight") && strcmp(tok, "turn_front") && strcmp(tok, "turn_articulated"))) {
-                cli_error(CMD, "%s: [study] maneuvers = '%s' is not valid: list up to %d of straight, turn_front, turn_articulated",
-                          where, mlist, MAX_MANEUVERS);
+            int known = 0;
+            for (int t = 0; t < TM_MANEUVER_COUNT; t++)
+                known |= !strcmp(tok, tm_maneuver_name((tm_maneuver_type)t));
+            if (nman == MAX_MANEUVERS || !known) {
+                char list[256] = "";
+                for (int t = 0; t < TM_MANEUVER_COUNT; t++)
+                    snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", t ? ", " : "",
+                             tm_maneuver_name((tm_maneuver_type)t));
+                cli_error(CMD, "%s: [study] maneuvers = '%s' is not valid: list up to %d of %s (those the vehicle model does)",
+                          where, mlist, MAX_MANEUVERS, list);
                 goto done;
             }
             mnamesv[nman++] = tok;
@@ -516,12 +510,11 @@ int cmd_run(int argc, char **argv)
     size_t nmet = 0;
     for (size_t m = 0; m < ctx.n_setups; m++) {
         const tm_maneuver *man = tm_trial_setup_maneuver(ctx.setups[m]);
-        const int *ids = man->type == TM_MANEUVER_STRAIGHT ? STRAIGHT_METRICS : TURN_METRICS;
-        ctx.metric_ids[m] = ids;
-        while (ids[ctx.n_metrics_each[m]] >= 0) {
-            const char *base = tm_metric_name(ids[ctx.n_metrics_each[m]]);
+        size_t nids = tm_trial_setup_metrics(ctx.setups[m], ctx.metric_ids[m], TM_M_COUNT);
+        while (ctx.n_metrics_each[m] < nids) {
+            const char *base = tm_metric_name(ctx.metric_ids[m][ctx.n_metrics_each[m]]);
             if (ctx.n_setups > 1)
-                snprintf(mstore[nmet], sizeof mstore[nmet], "%s.%s", maneuver_word(man->type), base);
+                snprintf(mstore[nmet], sizeof mstore[nmet], "%s.%s", tm_maneuver_name(man->type), base);
             else
                 snprintf(mstore[nmet], sizeof mstore[nmet], "%s", base);
             mnames[nmet] = mstore[nmet];

@@ -1,7 +1,7 @@
 /*
  * cmd_trial.c — `terramc trial FILE.ini`: one seeded trial of a vehicle manoeuvre.
  *
- * Writes DIR/trajectory.csv (50 Hz samples, columns of tm_traj_column) and DIR/metrics.json
+ * Writes DIR/trajectory.csv (50 Hz samples, columns of tm_trial_setup_column) and DIR/metrics.json
  * = {"maneuver", "vehicle", "status": "ok"|"failed", "message", "seed", "metrics": {...},
  *    "radius_m": [...], "lateral_drift_m": [...], "solver": {...}}.
  * Bad input (unknown section or key, out-of-range values, a road too short): one message
@@ -59,11 +59,6 @@ static const struct option trial_options[] = {
 
 static const char *CMD = "trial";
 
-static const char *maneuver_name(tm_maneuver_type t)
-{
-    return t == TM_MANEUVER_STRAIGHT ? "straight" : t == TM_MANEUVER_TURN_FRONT ? "turn_front" : "turn_articulated";
-}
-
 /* Create dir (one level) if missing; -1 with a message when impossible. */
 static int ensure_dir(const char *dir)
 {
@@ -89,7 +84,7 @@ cJSON *trial_metrics_json(const tm_trial_setup *setup, uint64_t seed, const tm_t
 {
     const tm_maneuver *m = tm_trial_setup_maneuver(setup);
     cJSON *j = cJSON_CreateObject();
-    cJSON_AddStringToObject(j, "maneuver", maneuver_name(m->type));
+    cJSON_AddStringToObject(j, "maneuver", tm_maneuver_name(m->type));
     cJSON_AddStringToObject(j, "vehicle", tm_trial_setup_vehicle_name(setup));
     cJSON_AddStringToObject(j, "status", r->status == TM_OK ? "ok" : "failed");
     cJSON_AddStringToObject(j, "message", r->message);
@@ -98,7 +93,7 @@ cJSON *trial_metrics_json(const tm_trial_setup *setup, uint64_t seed, const tm_t
     for (int i = 0; i < TM_M_COUNT; i++)
         if (isfinite(r->metric[i]))
             cJSON_AddNumberToObject(mo, tm_metric_name(i), r->metric[i]);
-    if (m->type != TM_MANEUVER_STRAIGHT) {
+    if (tm_maneuver_is_turn(m->type)) {
         cJSON *ra = cJSON_AddArrayToObject(mo, "radius_m");
         for (size_t i = 0; i < r->n_radius; i++)
             cJSON_AddItemToArray(ra, cJSON_CreateNumber(r->radius[i]));
@@ -114,17 +109,19 @@ cJSON *trial_metrics_json(const tm_trial_setup *setup, uint64_t seed, const tm_t
     return j;
 }
 
-int trial_write_trajectory(const char *path, const double *rec, size_t nrec, tm_error *err)
+int trial_write_trajectory(const tm_trial_setup *setup, const char *path, const double *rec,
+                           size_t nrec, tm_error *err)
 {
     tm_atomic_file f;
     if (tm_atomic_open(&f, path, err) != TM_OK)
         return -1;
-    for (int c = 0; c < TM_TRAJ_COLUMNS; c++)
-        fprintf(f.fp, "%s%s", c ? "," : "", tm_traj_column(c));
+    size_t nc = tm_trial_setup_ncolumns(setup);
+    for (size_t c = 0; c < nc; c++)
+        fprintf(f.fp, "%s%s", c ? "," : "", tm_trial_setup_column(setup, c));
     fputc('\n', f.fp);
     for (size_t i = 0; i < nrec; i++) {
-        for (int c = 0; c < TM_TRAJ_COLUMNS; c++)
-            fprintf(f.fp, "%s%.10g", c ? "," : "", rec[i * TM_TRAJ_COLUMNS + c]);
+        for (size_t c = 0; c < nc; c++)
+            fprintf(f.fp, "%s%.10g", c ? "," : "", rec[i * nc + c]);
         fputc('\n', f.fp);
     }
     return tm_atomic_commit(&f, err) == TM_OK ? 0 : -1;
@@ -228,7 +225,7 @@ int cmd_trial(int argc, char **argv)
     tm_trial_run(setup, work, seed, 0, &res, &rec, &nrec);
     char path[4096];
     snprintf(path, sizeof path, "%s/trajectory.csv", out);
-    if (trial_write_trajectory(path, rec, nrec, &err) != 0) {
+    if (trial_write_trajectory(setup, path, rec, nrec, &err) != 0) {
         cli_error(CMD, "%s", err.message);
         goto done;
     }
@@ -245,7 +242,7 @@ int cmd_trial(int argc, char **argv)
         rc = TM_EXIT_OK;
         if (!quiet)
             fprintf(stderr, "terramc trial: %s: %zu samples, %ld steps, %.1f ms CPU; wrote %s/metrics.json and %s/trajectory.csv\n",
-                    maneuver_name(tm_trial_setup_maneuver(setup)->type), res.n_samples, res.steps,
+                    tm_maneuver_name(tm_trial_setup_maneuver(setup)->type), res.n_samples, res.steps,
                     res.cpu_s * 1e3, out, out);
     }
     /* figures last: a figure failure keeps the numbers written above */

@@ -297,6 +297,12 @@ static size_t extrema(const double *q, size_t n, size_t min_sep, size_t *idx, in
     return ne;
 }
 
+/* The study columns drawn as histograms when present (a missing column is skipped). */
+static const char *const HIST_COLS[] = {
+    "deviation_front_pct", "offset_front_m", "radius_mean_m", "slip_outer", "torque_outer_Nm",
+    "pressure_outer_Pa", "steering_moment_Nm", "pivot_time_360_s", "lat_acc_max_mps2",
+    "rack_force_max_N", "sw_torque_max_Nm"};
+
 static const char *maneuver_title(const char *m)
 {
     if (!strcmp(m, "straight"))
@@ -305,6 +311,14 @@ static const char *maneuver_title(const char *m)
         return "turning test, front-wheel steering";
     if (!strcmp(m, "turn_articulated"))
         return "turning test, articulated steering";
+    if (!strcmp(m, "unilateral"))
+        return "unilateral steering (inner side braked)";
+    if (!strcmp(m, "pivot"))
+        return "pivot steering (sides counter-rotating)";
+    if (!strcmp(m, "differential"))
+        return "differential steering";
+    if (!strcmp(m, "ramp_steer"))
+        return "ramp steer";
     return m;
 }
 
@@ -515,6 +529,7 @@ static tm_status trial_impl(const char *dir, int width, int height, int *written
     const cJSON *met = cJSON_GetObjectItemCaseSensitive(j, "metrics");
     const char *man = cJSON_IsString(jm) ? jm->valuestring : "straight";
     int straight = !strcmp(man, "straight");
+    int turning = !straight && strcmp(man, "ramp_steer") != 0;
     char sub[256];
     snprintf(sub, sizeof sub, "%s, %s, seed %.0f", cJSON_IsString(jv) ? jv->valuestring : "vehicle",
              maneuver_title(man), json_num(j, "seed"));
@@ -523,7 +538,7 @@ static tm_status trial_impl(const char *dir, int width, int height, int *written
     if (straight && !isfinite(line))
         line = tr.y[0];
     TRY(trial_top_view(dir, &tr, straight, line, sub, width, height, written, keep, err));
-    if (!straight)
+    if (turning)
         TRY(trial_relative(dir, &tr, json_num(met, "radius_mean_m"), json_num(met, "speed_mean_mps"),
                            sub, width, height, written, err));
 out:
@@ -789,16 +804,15 @@ tm_status trialfig_study(const char *dir, int width, int height, int *written, t
         st = tm_error_set(err, TM_ENOMEM, "out of memory");
         goto out;
     }
-    static const char *const MAN[] = {"straight", "turn_front", "turn_articulated"};
     int multi = 0;
-    for (int m = 0; m < 3; m++) {
+    for (int m = 0; m < TM_MANEUVER_COUNT; m++) {
         char col[96];
-        snprintf(col, sizeof col, "%s.radius_mean_m", MAN[m]);
+        snprintf(col, sizeof col, "%s.radius_mean_m", tm_maneuver_name((tm_maneuver_type)m));
         if (table_col(&t, col) >= 0) {
             multi = 1;
             break;
         }
-        snprintf(col, sizeof col, "%s.offset_front_m", MAN[m]);
+        snprintf(col, sizeof col, "%s.offset_front_m", tm_maneuver_name((tm_maneuver_type)m));
         if (table_col(&t, col) >= 0) {
             multi = 1;
             break;
@@ -813,29 +827,27 @@ tm_status trialfig_study(const char *dir, int width, int height, int *written, t
             TRY(study_top_view(dir, trs, ntr, straight, straight ? 0.0 : NAN, "trajectories.png", sub,
                                width, height, written, err));
         }
-        static const char *const COLS[] = {"deviation_front_pct", "offset_front_m", "radius_mean_m"};
-        for (size_t k = 0; k < 3; k++)
-            TRY(study_hist(dir, &t, COLS[k], sub, width, height, written, err));
+        for (size_t k = 0; k < sizeof HIST_COLS / sizeof HIST_COLS[0]; k++)
+            TRY(study_hist(dir, &t, HIST_COLS[k], sub, width, height, written, err));
     } else {
-        for (int m = 0; m < 3; m++) {
+        for (int m = 0; m < TM_MANEUVER_COUNT; m++) {
             char prefix[64], name[96], col[96];
             for (size_t k = 0; k < ntr; k++)
                 traj_free(&trs[k]);
-            snprintf(prefix, sizeof prefix, "trajectory_%s_", MAN[m]);
+            snprintf(prefix, sizeof prefix, "trajectory_%s_", tm_maneuver_name((tm_maneuver_type)m));
             TRY(study_trajectories(dir, prefix, trs, ids, MAXTR, &ntr, err));
             if (m == 0)
                 to_marked_line(&t, "straight.offset_front_m", trs, ids, ntr);
             if (ntr > 0) {
                 int straight = m == 0;
-                snprintf(name, sizeof name, "trajectories_%s.png", MAN[m]);
+                snprintf(name, sizeof name, "trajectories_%s.png", tm_maneuver_name((tm_maneuver_type)m));
                 char s2[320];
-                snprintf(s2, sizeof s2, "%s; %s", maneuver_title(MAN[m]), sub);
+                snprintf(s2, sizeof s2, "%s; %s", maneuver_title(tm_maneuver_name((tm_maneuver_type)m)), sub);
                 TRY(study_top_view(dir, trs, ntr, straight, straight ? 0.0 : NAN, name, s2,
                                    width, height, written, err));
             }
-            static const char *const COLS[] = {"deviation_front_pct", "offset_front_m", "radius_mean_m"};
-            for (size_t k = 0; k < 3; k++) {
-                snprintf(col, sizeof col, "%s.%s", MAN[m], COLS[k]);
+            for (size_t k = 0; k < sizeof HIST_COLS / sizeof HIST_COLS[0]; k++) {
+                snprintf(col, sizeof col, "%s.%s", tm_maneuver_name((tm_maneuver_type)m), HIST_COLS[k]);
                 TRY(study_hist(dir, &t, col, sub, width, height, written, err));
             }
         }

@@ -53,19 +53,19 @@ static void test_kinematic_radii(void **state)
     tm_tractor_ops.defaults(params);
     assert_int_equal(tm_tractor_ops.prepare(params, &e), TM_OK);
     double smax, amax;
-    tm_tractor_ops.limits(params, &smax, &amax);
+    tm_tractor_limits(params, &smax, &amax);
     assert_double_equal(smax, 32.0 * M_PI / 180.0, 1e-12);
     assert_double_equal(amax, 34.0 * M_PI / 180.0, 1e-12);
     /* the derived L1, L2 reproduce the published radii ([T]: 4.0 m and 2.2 m) */
     double d0 = tm_tractor_centre_angle(params, smax, 0.0);
     double d1 = tm_tractor_centre_angle(params, smax, amax);
-    assert_double_equal(tm_tractor_ops.kinematic_radius(params, d0, 0.0), 4.0, 1e-4);
-    assert_double_equal(tm_tractor_ops.kinematic_radius(params, d1, amax), 2.2, 1e-4);
+    assert_double_equal(tm_tractor_kinematic_radius(params, d0, 0.0), 4.0, 1e-4);
+    assert_double_equal(tm_tractor_kinematic_radius(params, d1, amax), 2.2, 1e-4);
     /* bicycle limit: phi = 0 gives R = (L1 + L2) / tan(delta) */
-    assert_double_equal(tm_tractor_ops.kinematic_radius(params, 0.3, 0.0), (0.24898 + 1.93806) / tan(0.3), 1e-9);
+    assert_double_equal(tm_tractor_kinematic_radius(params, 0.3, 0.0), (0.24898 + 1.93806) / tan(0.3), 1e-9);
     /* mirror */
-    assert_double_equal(tm_tractor_ops.kinematic_radius(params, -d1, -amax), 2.2, 1e-4);
-    assert_true(isinf(tm_tractor_ops.kinematic_radius(params, 0.0, 0.0)));
+    assert_double_equal(tm_tractor_kinematic_radius(params, -d1, -amax), 2.2, 1e-4);
+    assert_true(isinf(tm_tractor_kinematic_radius(params, 0.0, 0.0)));
 }
 
 /* Flat rigid ground, low speed, high friction and grip: the kinematic limit. */
@@ -172,7 +172,13 @@ static void test_static_sinkage_bekker(void **state)
     tm_grid g = {nx, ny, 0.1, 0.1, 0.0, -3.0, z};
     tm_soil soil;
     assert_int_equal(tm_soil_preset("sandy_loam", &soil), TM_OK);
-    tm_env env = {&g, &tm_ground_soil_ops, &soil, {0.0, 0.0, 0.0, 0.0}, 3.0, 0.0, 0.0, 9.81};
+    tm_env env = {0};
+    env.road = &g;
+    env.ground = &tm_ground_soil_ops;
+    env.ground_params = &soil;
+    env.cmd.t_hold_end = env.cmd.t_off = INFINITY;
+    env.x0 = 3.0;
+    env.gravity = 9.81;
     double y[64], yd[64];
     assert_int_equal(tm_tractor_ops.initial_state(params, &env, y, &e), TM_OK);
     assert_int_equal(tm_tractor_ops.rhs(params, &env, 0.0, y, yd), 0);

@@ -218,7 +218,7 @@ static size_t tractor_state_size(const void *vp)
     return S_COUNT;
 }
 
-static void tractor_limits(const void *vp, double *steer_max, double *artic_max)
+void tm_tractor_limits(const void *vp, double *steer_max, double *artic_max)
 {
     const tractor_params *p = vp;
     *steer_max = p->max_inner_wheel_deg * M_PI / 180.0;
@@ -241,7 +241,7 @@ static int icr_on_axis(const tractor_params *p, double delta, double phi, double
 }
 
 /* Kinematic radius of A, [T] eq. 12 in steady form (docs/vehicles.md). */
-static double tractor_kinematic_radius(const void *vp, double delta, double phi)
+double tm_tractor_kinematic_radius(const void *vp, double delta, double phi)
 {
     double R;
     if (!icr_on_axis(vp, delta, phi, &R))
@@ -287,10 +287,34 @@ double tm_tractor_centre_angle(const void *vp, double inner, double phi)
     return side * 0.5 * (lo + hi);
 }
 
-/* The inner front wheel at its limit: the centre angle from the Ackermann geometry. */
-static double tractor_steer_at_limit(const void *vp, double steer_max, double artic)
+/* Commands of the tractor's manoeuvres: straight (no steering), turn_front (the inner
+ * front wheel at its largest angle) and turn_articulated (plus the largest articulation),
+ * all ramped in over ramp_time; the centre wheel angle follows from the Ackermann geometry. */
+static tm_status tractor_command(const void *vp, const tm_maneuver *man, tm_command *cmd, tm_error *err)
 {
-    return fabs(tm_tractor_centre_angle(vp, steer_max, artic));
+    double smax, amax;
+    tm_tractor_limits(vp, &smax, &amax);
+    int d = man->direction;
+    cmd->shape = TM_SHAPE_STEP;
+    cmd->t_on = 0.0;
+    cmd->t_full = man->ramp_time;
+    switch (man->type) {
+    case TM_MANEUVER_STRAIGHT:
+        break;
+    case TM_MANEUVER_TURN_FRONT:
+        cmd->steer = d * fabs(tm_tractor_centre_angle(vp, smax, 0.0));
+        break;
+    case TM_MANEUVER_TURN_ARTICULATED:
+        cmd->articulation = d * amax;
+        cmd->steer = d * fabs(tm_tractor_centre_angle(vp, smax, amax));
+        break;
+    default:
+        return tm_error_set(err, TM_EINVAL, "[maneuver] type = %s is not a manoeuvre of the tractor: use straight, turn_front or turn_articulated",
+                            tm_maneuver_name(man->type));
+    }
+    cmd->kin_radius = tm_tractor_kinematic_radius(vp, cmd->steer, cmd->articulation);
+    cmd->kin_yaw_rate = isfinite(cmd->kin_radius) ? d * man->speed / cmd->kin_radius : 0.0;
+    return TM_OK;
 }
 
 static void tractor_extent(const void *vp, double *front, double *rear, double *half_width)
@@ -308,22 +332,6 @@ typedef struct eval {
     double sinkage_sum;              /* sum of the sinkage of elements in contact [m] */
     int n_sink;                      /* elements in contact */
 } eval;
-
-static double smoothstep(double u)
-{
-    if (u <= 0.0)
-        return 0.0;
-    if (u >= 1.0)
-        return 1.0;
-    return u * u * (3.0 - 2.0 * u);
-}
-
-static double smoothstep_rate(double u, double T)
-{
-    if (u <= 0.0 || u >= 1.0 || T <= 0.0)
-        return 0.0;
-    return 6.0 * u * (1.0 - u) / T;
-}
 
 /* Road height and gradient at (x, y): bicubic (C1) interpolation, so contact forces stay
  * continuous as a contact crosses grid lines. */
@@ -357,8 +365,7 @@ static int tractor_eval(const tractor_params *p, const tm_env *env, double t, co
     double Hx = Ax + p->L1 * e1x, Hy = Ay + p->L1 * e1y;
 
     /* servos with smooth rate limits, commands ramped in */
-    double u = env->cmd.ramp_time > 0.0 ? t / env->cmd.ramp_time : 1.0;
-    double ramp = smoothstep(u), ramp_d = smoothstep_rate(u, env->cmd.ramp_time);
+    double ramp_d, ramp = tm_command_level(&env->cmd, t, &ramp_d);
     double phi_c = env->cmd.articulation * ramp, phi_cd = env->cmd.articulation * ramp_d;
     double del_c = env->cmd.steer * ramp;
     double wa = p->artic_rate_deg * M_PI / 180.0, ws = p->steer_rate_deg * M_PI / 180.0;
@@ -623,7 +630,7 @@ static tm_status tractor_initial_state(const void *vp, const tm_env *env, double
     y[S_VY] = env->cmd.speed * s;
     y[S_WL] = y[S_WR] = env->cmd.speed / p->sprocket_radius;
     /* without a ramp the manoeuvre starts with the steering already at its command */
-    if (!(env->cmd.ramp_time > 0.0)) {
+    if (!(env->cmd.t_full > 0.0)) {
         y[S_PHI] = env->cmd.articulation;
         y[S_DEL] = env->cmd.steer;
     }
@@ -719,15 +726,11 @@ const tm_vehicle_ops tm_tractor_ops = {
     tractor_initial_state,
     tractor_rhs,
     tractor_outputs,
-    tractor_limits,
-    tractor_steer_at_limit,
-    tractor_kinematic_radius,
+    tractor_command,
     tractor_extent,
+    NULL, /* no extra trajectory columns */
+    NULL, /* no text keys */
+    NULL,
+    TM_VF_RIDE,
 };
 
-const tm_vehicle_ops *tm_vehicle_find(const char *name)
-{
-    if (name && !strcmp(name, "tractor"))
-        return &tm_tractor_ops;
-    return NULL;
-}

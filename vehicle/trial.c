@@ -38,7 +38,7 @@
 #define M_PI 3.14159265358979323846
 #endif
 
-#define MAX_PARAMS_BYTES 2048
+#define MAX_PARAMS_BYTES 4096
 
 struct tm_trial_setup {
     tm_road_spec road;          /* spectrum */
@@ -53,10 +53,12 @@ struct tm_trial_setup {
     double params[MAX_PARAMS_BYTES / sizeof(double)]; /* the model's parameter struct */
     tm_maneuver man;
     tm_solver_opts solver;
-    tm_command cmd;             /* derived commands */
-    double kin_radius;          /* kinematic radius for the turning tests [m] */
+    tm_command cmd;             /* derived commands (with the kinematic radius / yaw rate) */
     double x0, y0;              /* start pose of the reference point */
+    double t_end;               /* ramp_steer: end of the run [s] */
     char vehicle_name[32];
+    size_t n_extra;             /* the vehicle's extra trajectory columns */
+    const char *const *extra_names;
 };
 
 /* ================================================================ parsing helpers */
@@ -141,7 +143,10 @@ static tm_status check_keys(const tm_config *cfg, const tm_vehicle_ops *ops, tm_
     static const char *road[] = {"class", "gd0", "waviness", "band", "length", "width", "dx", "dy", "seed", NULL};
     static const char *ground[] = {"model", "soil", "mu", "K", "n", "kc", "kphi", "c", "phi_deg", "k0", "Au", NULL};
     static const char *maneuver[] = {"type", "speed", "distance", "turns", "initial_heading_deg",
-                                     "lateral_offset", "direction", "start_x", "ramp_time", NULL};
+                                     "lateral_offset", "direction", "start_x", "ramp_time",
+                                     "step_start", "step_end", "drive_omega", "speed_ratio",
+                                     "sw_angle_deg", "sw_rate_degps", "hold_time", "steer_start",
+                                     "settle_time", NULL};
     static const char *solver[] = {"rtol", "atol", "method", "max_time", "output_hz", "max_steps", NULL};
     size_t npar = 0;
     const tm_param_def *defs = ops->param_table(&npar);
@@ -165,6 +170,9 @@ static tm_status check_keys(const tm_config *cfg, const tm_vehicle_ops *ops, tm_
             int ok = 0;
             for (size_t k = 0; k < npar; k++)
                 if (!strcmp(defs[k].key, key))
+                    ok = 1;
+            for (size_t k = 0; ops->text_keys && ops->text_keys[k]; k++)
+                if (!strcmp(ops->text_keys[k], key))
                     ok = 1;
             if (!ok)
                 return tm_error_set(err, TM_EINVAL, "%s: unknown key '%s' in [vehicle] for model %s (see docs/vehicles.md for its parameters)",
@@ -193,7 +201,59 @@ static tm_status check_keys(const tm_config *cfg, const tm_vehicle_ops *ops, tm_
 
 /* ================================================================ set-up */
 
-static const char *const MANEUVERS[] = {"straight", "turn_front", "turn_articulated", NULL};
+static const char *const MANEUVERS[] = {"straight", "turn_front", "turn_articulated", "unilateral",
+                                        "pivot", "differential", "ramp_steer", NULL};
+
+const char *tm_maneuver_name(tm_maneuver_type t)
+{
+    return (int)t >= 0 && t < TM_MANEUVER_COUNT ? MANEUVERS[t] : NULL;
+}
+
+int tm_maneuver_is_turn(tm_maneuver_type t)
+{
+    return t != TM_MANEUVER_STRAIGHT && t != TM_MANEUVER_RAMP_STEER && (int)t >= 0 && t < TM_MANEUVER_COUNT;
+}
+
+/* Smooth cubic STEP of SPEC §3.3 (the multibody STEP function): 0 at u <= 0, 1 at u >= 1,
+ * u^2 (3 - 2u) between; *rate gets its derivative with respect to u. */
+static double cubic_step(double u, double *rate)
+{
+    if (u <= 0.0 || u >= 1.0) {
+        *rate = 0.0;
+        return u <= 0.0 ? 0.0 : 1.0;
+    }
+    *rate = 6.0 * u * (1.0 - u);
+    return u * u * (3.0 - 2.0 * u);
+}
+
+/* One edge of the profile: 0 before a, 1 after b. */
+static double edge(tm_shape shape, double t, double a, double b, double *rate)
+{
+    if (!(b > a)) {
+        *rate = 0.0;
+        return t >= a ? 1.0 : 0.0;
+    }
+    double u = (t - a) / (b - a), du;
+    double v;
+    if (shape == TM_SHAPE_LINEAR) {
+        v = u <= 0.0 ? 0.0 : u >= 1.0 ? 1.0 : u;
+        du = (u > 0.0 && u < 1.0) ? 1.0 : 0.0;
+    } else {
+        v = cubic_step(u, &du);
+    }
+    *rate = du / (b - a);
+    return v;
+}
+
+double tm_command_level(const tm_command *c, double t, double *rate)
+{
+    double r1, r2;
+    double up = edge(c->shape, t, c->t_on, c->t_full, &r1);
+    double down = isfinite(c->t_hold_end) ? edge(c->shape, t, c->t_hold_end, c->t_off, &r2) : (r2 = 0.0);
+    if (rate)
+        *rate = r1 - r2;
+    return up - down;
+}
 
 void tm_trial_setup_free(tm_trial_setup *s)
 {
@@ -251,23 +311,32 @@ static void parse_soil(parse_ctx *pc, tm_soil *soil)
     soil->phi = phi_deg * M_PI / 180.0;
 }
 
-/* Commands of the manoeuvre and the kinematic radius of the turning tests. */
-static void derive(const tm_vehicle_ops *ops, const void *params, const tm_maneuver *man,
-                   tm_command *cmd, double *kin_radius)
+/* Commands of the manoeuvre (the vehicle's own mapping) with the kinematic radius and yaw
+ * rate; the error message is prefixed with the manoeuvre. */
+static tm_status derive(const tm_vehicle_ops *ops, const void *params, const tm_maneuver *man,
+                        tm_command *cmd, tm_error *err)
 {
-    double smax, amax;
-    ops->limits(params, &smax, &amax);
-    int d = man->direction;
     memset(cmd, 0, sizeof *cmd);
     cmd->speed = man->speed;
-    cmd->ramp_time = man->ramp_time;
-    if (man->type == TM_MANEUVER_TURN_FRONT) {
-        cmd->steer = d * ops->steer_at_limit(params, smax, 0.0);
-    } else if (man->type == TM_MANEUVER_TURN_ARTICULATED) {
-        cmd->articulation = d * amax;
-        cmd->steer = d * ops->steer_at_limit(params, smax, amax);
+    cmd->t_hold_end = cmd->t_off = INFINITY;
+    cmd->kin_radius = INFINITY;
+    return ops->command(params, man, cmd, err);
+}
+
+/* ramp_steer: a kinematic path with curvature level(t) / R over the run, to size the road
+ * (the reference point's largest forward and lateral excursion, to one side). */
+static void ramp_path(const tm_command *c, double v, double t_end, double *xmax, double *ymax)
+{
+    double x = 0.0, y = 0.0, h = 0.0, dt = 0.01;
+    *xmax = *ymax = 0.0;
+    for (double t = 0.0; t < t_end; t += dt) {
+        double k = isfinite(c->kin_radius) && c->kin_radius > 0 ? tm_command_level(c, t, NULL) / c->kin_radius : 0.0;
+        x += v * cos(h) * dt;
+        y += v * sin(h) * dt;
+        h += v * k * dt;
+        *xmax = fmax(*xmax, fabs(x));
+        *ymax = fmax(*ymax, fabs(y));
     }
-    *kin_radius = ops->kinematic_radius(params, cmd->steer, cmd->articulation);
 }
 
 tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_error *err)
@@ -284,7 +353,8 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
     if (!s->ops) {
         const char *where = NULL;
         tm_config_get(cfg, "vehicle", "model", &where);
-        tm_error_set(err, TM_EINVAL, "%s: [vehicle] model = '%s' is not a known model: use tractor", where, mname);
+        tm_error_set(err, TM_EINVAL, "%s: [vehicle] model = '%s' is not a known model: use one of %s", where,
+                     mname, tm_vehicle_names());
         tm_trial_setup_free(s);
         return TM_EINVAL;
     }
@@ -301,8 +371,13 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
     }
     s->ops->defaults(s->params);
     parse_vehicle(&pc, s->ops, s->params);
+    if (pc.st == TM_OK && s->ops->configure)
+        pc.st = s->ops->configure(s->params, cfg, err);
     if (pc.st == TM_OK)
         pc.st = s->ops->prepare(s->params, err);
+    s->extra_names = s->ops->columns ? s->ops->columns(s->params, &s->n_extra) : NULL;
+    if (!s->extra_names || s->n_extra > TM_EXTRA_MAX)
+        s->n_extra = 0;
 
     /* [road] */
     tm_road_spec_init(&s->road);
@@ -365,12 +440,20 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
     s->man.turns = 2.0;
     s->man.direction = 1;
     s->man.start_x = -1.0; /* automatic */
+    s->man.step_start = s->man.step_end = NAN;
+    s->man.speed_ratio = 0.5;
+    s->man.sw_angle = 70.0 * M_PI / 180.0;
+    s->man.sw_rate = 70.0 * M_PI / 180.0;
+    s->man.hold_time = 1.0;
+    s->man.steer_start = 1.0;
+    s->man.settle_time = 2.0;
     const char *mtype = get_word(&pc, "maneuver", "type", "straight", MANEUVERS);
-    if (!strcmp(mtype, "turn_front"))
-        s->man.type = TM_MANEUVER_TURN_FRONT;
-    else if (!strcmp(mtype, "turn_articulated"))
-        s->man.type = TM_MANEUVER_TURN_ARTICULATED;
-    get_pos(&pc, "maneuver", "speed", 20.0, "m/s", &s->man.speed);
+    for (int i = 0; MANEUVERS[i]; i++)
+        if (!strcmp(mtype, MANEUVERS[i]))
+            s->man.type = (tm_maneuver_type)i;
+    if (s->man.type == TM_MANEUVER_RAMP_STEER)
+        s->man.speed = 50.0 / 3.6; /* SPEC §3.4 / issue #6: 50 km/h */
+    get_pos(&pc, "maneuver", "speed", 60.0, "m/s", &s->man.speed);
     get_pos(&pc, "maneuver", "distance", 1e5, "m", &s->man.distance);
     get_pos(&pc, "maneuver", "turns", 20.0, "turns", &s->man.turns);
     double hd = 0.0;
@@ -382,6 +465,26 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
     s->man.direction = !strcmp(dir, "right") ? -1 : 1;
     get_num(&pc, "maneuver", "start_x", 0.0, 1e5, "m", &s->man.start_x);
     get_num(&pc, "maneuver", "ramp_time", 0.0, 60.0, "s", &s->man.ramp_time);
+    get_num(&pc, "maneuver", "step_start", 0.0, 60.0, "s", &s->man.step_start);
+    get_num(&pc, "maneuver", "step_end", 0.0, 120.0, "s", &s->man.step_end);
+    if (pc.st == TM_OK && isfinite(s->man.step_start) != isfinite(s->man.step_end))
+        pc.st = tm_error_set(err, TM_EINVAL, "[maneuver] step_start and step_end go together: give both or neither");
+    if (pc.st == TM_OK && isfinite(s->man.step_start) && !(s->man.step_end >= s->man.step_start)) {
+        const char *wh = NULL;
+        tm_config_get(cfg, "maneuver", "step_end", &wh);
+        pc.st = tm_error_set(err, TM_EINVAL, "%s: [maneuver] step_end = %g s is out of range: it must be >= step_start = %g s",
+                             wh, s->man.step_end, s->man.step_start);
+    }
+    get_num(&pc, "maneuver", "drive_omega", 0.0, 200.0, "rad/s", &s->man.drive_omega);
+    get_num(&pc, "maneuver", "speed_ratio", -1.0, 0.999, "-", &s->man.speed_ratio);
+    double swd = s->man.sw_angle * 180.0 / M_PI, swr = s->man.sw_rate * 180.0 / M_PI;
+    get_pos(&pc, "maneuver", "sw_angle_deg", 1080.0, "deg", &swd);
+    get_pos(&pc, "maneuver", "sw_rate_degps", 3000.0, "deg/s", &swr);
+    s->man.sw_angle = swd * M_PI / 180.0;
+    s->man.sw_rate = swr * M_PI / 180.0;
+    get_num(&pc, "maneuver", "hold_time", 0.0, 600.0, "s", &s->man.hold_time);
+    get_num(&pc, "maneuver", "steer_start", 0.0, 600.0, "s", &s->man.steer_start);
+    get_num(&pc, "maneuver", "settle_time", 0.0, 600.0, "s", &s->man.settle_time);
     if (pc.st == TM_OK && s->man.turns > TM_MAX_HALF_TURNS / 2 - 1) {
         const char *where = NULL;
         tm_config_get(cfg, "maneuver", "turns", &where);
@@ -415,7 +518,10 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
     }
 
     /* commands and geometry checks */
-    derive(s->ops, s->params, &s->man, &s->cmd, &s->kin_radius);
+    if (derive(s->ops, s->params, &s->man, &s->cmd, err) != TM_OK) {
+        tm_trial_setup_free(s);
+        return TM_EINVAL;
+    }
     const char *mt = MANEUVERS[s->man.type];
     double front, rear, hw;
     s->ops->extent(s->params, &front, &rear, &hw);
@@ -427,9 +533,20 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
         s->y0 = s->man.lateral_offset;
         need_len = s->x0 + s->man.distance + front + 1.0;
         need_w = 2.0 * (fabs(s->man.lateral_offset) + hw + 0.05 * s->man.distance + 0.5);
+    } else if (s->man.type == TM_MANEUVER_RAMP_STEER) {
+        s->t_end = (isfinite(s->cmd.t_off) ? s->cmd.t_off : s->cmd.t_full) + s->man.settle_time;
+        double xm, ym;
+        ramp_path(&s->cmd, s->man.speed, s->t_end, &xm, &ym);
+        double margin = 0.15 * ym + hw + 1.0; /* the tyres' slip widens the kinematic path */
+        if (s->man.start_x < 0.0)
+            s->man.start_x = rear + 0.5;
+        s->x0 = s->man.start_x;
+        s->y0 = -s->man.direction * 0.5 * ym; /* the path's lateral span centred on the road */
+        need_len = s->x0 + xm + front + 1.0;
+        need_w = ym + 2.0 * margin;
     } else {
-        double R = s->kin_radius;
-        double reach = R + front + 1.0;
+        double R = s->cmd.kin_radius;
+        double reach = R + fmax(front, fmax(rear, hw)) + 1.0;
         if (s->man.start_x < 0.0)
             s->man.start_x = reach;
         s->x0 = s->man.start_x;
@@ -453,9 +570,15 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
         return TM_EINVAL;
     }
     if (s->solver.max_time <= 0.0) {
-        double path = s->man.type == TM_MANEUVER_STRAIGHT ? s->man.distance
-                                                          : 2.0 * M_PI * s->kin_radius * (s->man.turns + 0.3);
-        s->solver.max_time = 3.0 * path / s->man.speed + 10.0 + s->man.ramp_time;
+        double t_cmd = s->cmd.t_full > 0.0 ? s->cmd.t_full : 0.0;
+        double tt;
+        if (s->man.type == TM_MANEUVER_STRAIGHT)
+            tt = 3.0 * s->man.distance / s->man.speed;
+        else if (s->man.type == TM_MANEUVER_RAMP_STEER)
+            tt = s->t_end;
+        else
+            tt = 3.0 * 2.0 * M_PI * (s->man.turns + 0.3) / fmax(fabs(s->cmd.kin_yaw_rate), 1e-3);
+        s->solver.max_time = tt + 10.0 + t_cmd;
     }
 
     s->nx = (size_t)floor(s->length / s->dx + 1e-9) + 1;
@@ -475,6 +598,8 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
 
 typedef struct sample {
     double t, x, y, fx, fy, speed, seat, slip_l, slip_r, tq_l, tq_r, sink, heading;
+    double yaw, drive_l, drive_r, tread, steer_moment, p_l, p_r;
+    double lat_acc, alpha_max, fy_max, mz_max, rack, swt;
 } sample;
 
 struct tm_trial_work {
@@ -485,7 +610,6 @@ struct tm_trial_work {
     tm_soil soil;
     tm_rigid_ground rigid;
     double road_scale;          /* sqrt(gd0 / gd0 of the plan) */
-    double kin_radius;
     SUNContext ctx;
     N_Vector y, yd;
     void *cvode;
@@ -521,11 +645,12 @@ static int cv_rhs(realtype t, N_Vector y, N_Vector yd, void *user)
 
 static int cv_root(realtype t, N_Vector yv, realtype *g, void *user)
 {
-    (void)t;
     tm_trial_work *w = user;
     const double *y = N_VGetArrayPointer(yv);
     if (w->man.type == TM_MANEUVER_STRAIGHT)
         g[0] = (y[0] - w->env.x0) - w->man.distance;
+    else if (w->man.type == TM_MANEUVER_RAMP_STEER)
+        g[0] = t - w->setup->t_end;
     else
         g[0] = w->man.direction * (y[2] - w->env.heading0) - 2.0 * M_PI * (w->man.turns + 0.3);
     return 0;
@@ -622,7 +747,6 @@ void tm_trial_work_reset(tm_trial_work *w)
     w->soil = s->soil;
     w->rigid = s->rigid;
     w->road_scale = 1.0;
-    w->kin_radius = s->kin_radius;
     w->env.cmd = s->cmd;
     w->env.x0 = s->x0;
     w->env.y0 = s->y0;
@@ -647,8 +771,7 @@ tm_status tm_trial_work_set(tm_trial_work *w, const char *section, const char *k
                 tm_status st = s->ops->prepare(w->params, err);
                 if (st != TM_OK)
                     return st;
-                derive(s->ops, w->params, &w->man, &w->env.cmd, &w->kin_radius);
-                return TM_OK;
+                return derive(s->ops, w->params, &w->man, &w->env.cmd, err);
             }
     } else if (!strcmp(section, "maneuver")) {
         if (!strcmp(key, "initial_heading_deg")) {
@@ -667,11 +790,10 @@ tm_status tm_trial_work_set(tm_trial_work *w, const char *section, const char *k
             return TM_OK;
         }
         if (!strcmp(key, "speed")) {
-            if (!(v > 0.0) || v > 20.0)
-                return tm_error_set(err, TM_EINVAL, "[maneuver] speed = %g m/s is out of range: it must be > 0 (at most 20)", v);
+            if (!(v > 0.0) || v > 60.0)
+                return tm_error_set(err, TM_EINVAL, "[maneuver] speed = %g m/s is out of range: it must be > 0 (at most 60)", v);
             w->man.speed = v;
-            w->env.cmd.speed = v;
-            return TM_OK;
+            return derive(s->ops, w->params, &w->man, &w->env.cmd, err);
         }
     } else if (!strcmp(section, "ground")) {
         double *t = NULL, lo = 0.0, hi = 1e15;
@@ -717,7 +839,11 @@ static const char *const METRIC_NAMES[TM_M_COUNT] = {
     "radius_mean_m", "radius_fit_m", "lateral_drift_mean_m",
     "slip_inner", "slip_outer", "torque_inner_Nm", "torque_outer_Nm",
     "slip_left", "slip_right", "torque_left_Nm", "torque_right_Nm",
-    "sinkage_mean_m", "awz_rms_mps2", "distance_m", "time_s"};
+    "sinkage_mean_m", "awz_rms_mps2", "distance_m", "time_s",
+    "yaw_rate_mean_radps", "steering_moment_Nm", "pivot_time_360_s",
+    "pressure_left_Pa", "pressure_right_Pa", "pressure_inner_Pa", "pressure_outer_Pa",
+    "yaw_rate_max_radps", "lat_acc_max_mps2", "slip_angle_max_rad", "fy_max_N", "mz_max_Nm",
+    "rack_force_max_N", "sw_torque_max_Nm"};
 
 const char *tm_metric_name(int i)
 {
@@ -732,6 +858,53 @@ static const char *const TRAJ[TM_TRAJ_COLUMNS] = {
 const char *tm_traj_column(int i)
 {
     return i >= 0 && i < TM_TRAJ_COLUMNS ? TRAJ[i] : NULL;
+}
+
+size_t tm_trial_setup_ncolumns(const tm_trial_setup *s) { return TM_TRAJ_COLUMNS + s->n_extra; }
+
+const char *tm_trial_setup_column(const tm_trial_setup *s, size_t i)
+{
+    if (i < TM_TRAJ_COLUMNS)
+        return TRAJ[i];
+    return i < TM_TRAJ_COLUMNS + s->n_extra ? s->extra_names[i - TM_TRAJ_COLUMNS] : NULL;
+}
+
+size_t tm_trial_setup_metrics(const tm_trial_setup *s, int *ids, size_t max)
+{
+    static const int straight[] = {
+        TM_M_OFFSET_FRONT, TM_M_OFFSET_REAR, TM_M_DEV_FRONT, TM_M_DEV_REAR, TM_M_SPEED_MAX,
+        TM_M_SPEED_MIN, TM_M_SPEED_MEAN, TM_M_SPEED_STD, TM_M_SLIP_LEFT, TM_M_SLIP_RIGHT,
+        TM_M_TORQUE_LEFT, TM_M_TORQUE_RIGHT, TM_M_SINKAGE_MEAN, TM_M_AWZ, TM_M_DISTANCE, TM_M_TIME,
+        TM_M_PRESSURE_LEFT, TM_M_PRESSURE_RIGHT, -1};
+    static const int turn[] = {
+        TM_M_RADIUS_MEAN, TM_M_RADIUS_FIT, TM_M_DRIFT_MEAN, TM_M_SLIP_INNER, TM_M_SLIP_OUTER,
+        TM_M_TORQUE_INNER, TM_M_TORQUE_OUTER, TM_M_SPEED_MAX, TM_M_SPEED_MIN, TM_M_SPEED_MEAN,
+        TM_M_SPEED_STD, TM_M_SINKAGE_MEAN, TM_M_AWZ, TM_M_DISTANCE, TM_M_TIME,
+        TM_M_YAW_RATE_MEAN, TM_M_STEER_MOMENT, TM_M_PIVOT_TIME_360, TM_M_PRESSURE_LEFT,
+        TM_M_PRESSURE_RIGHT, TM_M_PRESSURE_INNER, TM_M_PRESSURE_OUTER, -1};
+    static const int ramp[] = {
+        TM_M_SPEED_MAX, TM_M_SPEED_MIN, TM_M_SPEED_MEAN, TM_M_SPEED_STD, TM_M_AWZ,
+        TM_M_DISTANCE, TM_M_TIME, TM_M_YAW_RATE_MAX, TM_M_LAT_ACC_MAX, TM_M_SLIP_ANGLE_MAX,
+        TM_M_FY_MAX, TM_M_MZ_MAX, TM_M_RACK_FORCE_MAX, TM_M_SW_TORQUE_MAX, -1};
+    const int *list = s->man.type == TM_MANEUVER_STRAIGHT ? straight
+                      : s->man.type == TM_MANEUVER_RAMP_STEER ? ramp : turn;
+    unsigned f = s->ops->features;
+    size_t n = 0;
+    for (size_t i = 0; list[i] >= 0 && n < max; i++) {
+        int id = list[i];
+        if ((id == TM_M_AWZ || id == TM_M_SINKAGE_MEAN) && !(f & TM_VF_RIDE))
+            continue;
+        if ((id == TM_M_STEER_MOMENT || id == TM_M_YAW_RATE_MEAN) && !(f & TM_VF_SKID))
+            continue;
+        if (id == TM_M_PIVOT_TIME_360 && s->man.type != TM_MANEUVER_PIVOT)
+            continue;
+        if (id >= TM_M_PRESSURE_LEFT && id <= TM_M_PRESSURE_OUTER && !(f & TM_VF_HYDRO))
+            continue;
+        if (id >= TM_M_SLIP_ANGLE_MAX && id <= TM_M_SW_TORQUE_MAX && !(f & TM_VF_FRONT_STEER))
+            continue;
+        ids[n++] = id;
+    }
+    return n;
 }
 
 static double *scratch(tm_trial_work *w, size_t n)
@@ -762,12 +935,66 @@ static void mean_of(const sample *s, size_t from, size_t n, size_t off, double *
     *out = k ? sum / (double)k : NAN;
 }
 
+/* Largest |value| of one sample field over samples [0, n) (NaN fields skipped). */
+static double max_abs_of(const sample *s, size_t n, size_t off)
+{
+    double m = NAN;
+    for (size_t i = 0; i < n; i++) {
+        double v = *(const double *)((const char *)&s[i] + off);
+        if (!isnan(v) && !(fabs(v) <= m))
+            m = fabs(v);
+    }
+    return m;
+}
+
+/* Slip of one side of a skid-steered vehicle over samples [from, n), SPEC §3.3:
+ * delta = 1 - R_side / (r K) with R_side the side's turning radius and K the drive's
+ * revolutions per chassis revolution; over the window both are integrals: the side's
+ * actual path s = integral of (v - omega eta) dt (eta = +T/2 left, -T/2 right) against the
+ * belt / rim path integral of r omega_s dt. NaN when the drive stands still. */
+static double side_slip(const sample *sm, size_t from, size_t n, int left)
+{
+    double path = 0.0, belt = 0.0;
+    for (size_t i = from + 1; i < n; i++) {
+        double dt = sm[i].t - sm[i - 1].t;
+        double eta0 = (left ? 0.5 : -0.5) * sm[i - 1].tread, eta1 = (left ? 0.5 : -0.5) * sm[i].tread;
+        double u0 = sm[i - 1].speed - sm[i - 1].yaw * eta0, u1 = sm[i].speed - sm[i].yaw * eta1;
+        double b0 = left ? sm[i - 1].drive_l : sm[i - 1].drive_r, b1 = left ? sm[i].drive_l : sm[i].drive_r;
+        path += 0.5 * (u0 + u1) * dt;
+        belt += 0.5 * (b0 + b1) * dt;
+    }
+    double tspan = sm[n - 1].t - sm[from].t;
+    if (!(tspan > 0.0) || !(fabs(belt) > 1e-3 * tspan) || !isfinite(belt))
+        return NAN;
+    return 1.0 - path / belt;
+}
+
+/* Time for 360 deg of heading change once the drive input is at its full value. */
+static double time_360(const sample *sm, size_t n, double t_full)
+{
+    size_t a = 0;
+    while (a < n && sm[a].t < t_full)
+        a++;
+    if (a >= n)
+        return NAN;
+    double h0 = sm[a].heading;
+    for (size_t i = a + 1; i < n; i++) {
+        double d1 = fabs(sm[i].heading - h0), d0 = fabs(sm[i - 1].heading - h0);
+        if (d1 >= 2.0 * M_PI) {
+            double f = (2.0 * M_PI - d0) / (d1 - d0);
+            return sm[i - 1].t + f * (sm[i].t - sm[i - 1].t) - sm[a].t;
+        }
+    }
+    return NAN;
+}
+
 static void compute_metrics(tm_trial_work *w, tm_trial_result *r)
 {
     const tm_trial_setup *s = w->setup;
     const sample *sm = w->smp;
     size_t n = w->nsmp;
     double *m = r->metric;
+    unsigned feat = s->ops->features;
     if (n < 2)
         return;
     double *v = scratch(w, n);
@@ -776,10 +1003,12 @@ static void compute_metrics(tm_trial_work *w, tm_trial_result *r)
     for (size_t i = 0; i < n; i++)
         v[i] = sm[i].speed;
     tm_speed_stats(v, n, &m[TM_M_SPEED_MAX], &m[TM_M_SPEED_MIN], &m[TM_M_SPEED_MEAN], &m[TM_M_SPEED_STD]);
-    for (size_t i = 0; i < n; i++)
-        v[i] = sm[i].seat;
-    m[TM_M_AWZ] = tm_iso2631_awz(v, n, 1.0 / s->solver.output_dt);
-    mean_of(sm, 0, n, offsetof(sample, sink), &m[TM_M_SINKAGE_MEAN]);
+    if (feat & TM_VF_RIDE) {
+        for (size_t i = 0; i < n; i++)
+            v[i] = sm[i].seat;
+        m[TM_M_AWZ] = tm_iso2631_awz(v, n, 1.0 / s->solver.output_dt);
+        mean_of(sm, 0, n, offsetof(sample, sink), &m[TM_M_SINKAGE_MEAN]);
+    }
     m[TM_M_TIME] = sm[n - 1].t;
     double dist = 0.0;
     for (size_t i = 1; i < n; i++) {
@@ -787,6 +1016,16 @@ static void compute_metrics(tm_trial_work *w, tm_trial_result *r)
         dist += sqrt(ddx * ddx + ddy * ddy);
     }
     m[TM_M_DISTANCE] = dist;
+    if (w->man.type == TM_MANEUVER_RAMP_STEER) {
+        m[TM_M_YAW_RATE_MAX] = max_abs_of(sm, n, offsetof(sample, yaw));
+        m[TM_M_LAT_ACC_MAX] = max_abs_of(sm, n, offsetof(sample, lat_acc));
+        m[TM_M_SLIP_ANGLE_MAX] = max_abs_of(sm, n, offsetof(sample, alpha_max));
+        m[TM_M_FY_MAX] = max_abs_of(sm, n, offsetof(sample, fy_max));
+        m[TM_M_MZ_MAX] = max_abs_of(sm, n, offsetof(sample, mz_max));
+        m[TM_M_RACK_FORCE_MAX] = max_abs_of(sm, n, offsetof(sample, rack));
+        m[TM_M_SW_TORQUE_MAX] = max_abs_of(sm, n, offsetof(sample, swt));
+        return;
+    }
     if (w->man.type == TM_MANEUVER_STRAIGHT) {
         /* the marked line: through the start, along the road axis (SPEC §4) */
         const sample *e = &sm[n - 1];
@@ -796,17 +1035,28 @@ static void compute_metrics(tm_trial_work *w, tm_trial_result *r)
         m[TM_M_DEV_FRONT] = m[TM_M_OFFSET_FRONT] / w->man.distance * 100.0;
         m[TM_M_DEV_REAR] = m[TM_M_OFFSET_REAR] / w->man.distance * 100.0;
         size_t from = n / 10; /* skip the first tenth: slips settle from the initial state */
-        mean_of(sm, from, n, offsetof(sample, slip_l), &m[TM_M_SLIP_LEFT]);
-        mean_of(sm, from, n, offsetof(sample, slip_r), &m[TM_M_SLIP_RIGHT]);
+        while (from < n - 1 && sm[from].t < w->env.cmd.t_full)
+            from++; /* and the drive's run-up */
+        if (feat & TM_VF_SKID) {
+            m[TM_M_SLIP_LEFT] = side_slip(sm, from, n, 1);
+            m[TM_M_SLIP_RIGHT] = side_slip(sm, from, n, 0);
+        } else {
+            mean_of(sm, from, n, offsetof(sample, slip_l), &m[TM_M_SLIP_LEFT]);
+            mean_of(sm, from, n, offsetof(sample, slip_r), &m[TM_M_SLIP_RIGHT]);
+        }
         mean_of(sm, from, n, offsetof(sample, tq_l), &m[TM_M_TORQUE_LEFT]);
         mean_of(sm, from, n, offsetof(sample, tq_r), &m[TM_M_TORQUE_RIGHT]);
+        if (feat & TM_VF_HYDRO) {
+            mean_of(sm, from, n, offsetof(sample, p_l), &m[TM_M_PRESSURE_LEFT]);
+            mean_of(sm, from, n, offsetof(sample, p_r), &m[TM_M_PRESSURE_RIGHT]);
+        }
         return;
     }
     /* turning tests: relative position along the initial heading */
     double *q = v;
     for (size_t i = 0; i < n; i++)
         q[i] = sm[i].x - sm[0].x;
-    double quarter_t = 0.5 * M_PI * w->kin_radius / w->man.speed;
+    double quarter_t = 0.5 * M_PI / fmax(fabs(w->env.cmd.kin_yaw_rate), 1e-6);
     size_t min_sep = (size_t)(0.5 * quarter_t / s->solver.output_dt);
     r->n_radius = tm_turn_radii(q, n, min_sep, r->radius, TM_MAX_HALF_TURNS, r->drift, &r->n_drift);
     double sum = 0.0;
@@ -817,9 +1067,10 @@ static void compute_metrics(tm_trial_work *w, tm_trial_result *r)
     for (size_t i = 0; i < r->n_drift; i++)
         sum += fabs(r->drift[i]);
     m[TM_M_DRIFT_MEAN] = r->n_drift ? sum / (double)r->n_drift : NAN;
-    /* circle fit and slips after the first quarter turn (steady turning) */
+    /* circle fit and slips after the first quarter turn (steady turning), and once the
+     * drive input is at its full value */
     size_t from = 0;
-    while (from < n && fabs(sm[from].heading - sm[0].heading) < 0.5 * M_PI)
+    while (from < n && (fabs(sm[from].heading - sm[0].heading) < 0.5 * M_PI || sm[from].t < w->env.cmd.t_full))
         from++;
     if (n - from >= 3) {
         double *cx = v + n, *cy = v + 2 * n;
@@ -829,9 +1080,23 @@ static void compute_metrics(tm_trial_work *w, tm_trial_result *r)
         }
         m[TM_M_RADIUS_FIT] = tm_circle_fit(cx, cy, n - from, NULL, NULL);
     }
+    if (from >= n - 1)
+        return;
     double sl, sr, tl, tr;
-    mean_of(sm, from, n, offsetof(sample, slip_l), &sl);
-    mean_of(sm, from, n, offsetof(sample, slip_r), &sr);
+    if (feat & TM_VF_SKID) {
+        sl = side_slip(sm, from, n, 1);
+        sr = side_slip(sm, from, n, 0);
+        double yaw, mo;
+        mean_of(sm, from, n, offsetof(sample, yaw), &yaw);
+        mean_of(sm, from, n, offsetof(sample, steer_moment), &mo);
+        m[TM_M_YAW_RATE_MEAN] = yaw;
+        m[TM_M_STEER_MOMENT] = mo;
+        if (w->man.type == TM_MANEUVER_PIVOT)
+            m[TM_M_PIVOT_TIME_360] = time_360(sm, n, w->env.cmd.t_full);
+    } else {
+        mean_of(sm, from, n, offsetof(sample, slip_l), &sl);
+        mean_of(sm, from, n, offsetof(sample, slip_r), &sr);
+    }
     mean_of(sm, from, n, offsetof(sample, tq_l), &tl);
     mean_of(sm, from, n, offsetof(sample, tq_r), &tr);
     int left = w->man.direction > 0;
@@ -843,6 +1108,15 @@ static void compute_metrics(tm_trial_work *w, tm_trial_result *r)
     m[TM_M_SLIP_RIGHT] = sr;
     m[TM_M_TORQUE_LEFT] = tl;
     m[TM_M_TORQUE_RIGHT] = tr;
+    if (feat & TM_VF_HYDRO) {
+        double pl, pr;
+        mean_of(sm, from, n, offsetof(sample, p_l), &pl);
+        mean_of(sm, from, n, offsetof(sample, p_r), &pr);
+        m[TM_M_PRESSURE_LEFT] = pl;
+        m[TM_M_PRESSURE_RIGHT] = pr;
+        m[TM_M_PRESSURE_INNER] = left ? pl : pr;
+        m[TM_M_PRESSURE_OUTER] = left ? pr : pl;
+    }
 }
 
 /* ================================================================ run */
@@ -868,7 +1142,7 @@ static int push_sample(tm_trial_work *w, const sample *s)
     return 0;
 }
 
-static int record_row(double **rec, size_t *nrec, const double *row)
+static int record_row(double **rec, size_t *nrec, const double *row, size_t ncol)
 {
     size_t n = *nrec;
     /* grow geometrically: capacity is the next power of two of the row count */
@@ -876,12 +1150,12 @@ static int record_row(double **rec, size_t *nrec, const double *row)
     while (cap < n)
         cap <<= 1;
     if (n == 0 || n == cap) {
-        double *nr = realloc(*rec, (n ? 2 * cap : 1024) * TM_TRAJ_COLUMNS * sizeof *nr);
+        double *nr = realloc(*rec, (n ? 2 * cap : 1024) * ncol * sizeof *nr);
         if (!nr)
             return -1;
         *rec = nr;
     }
-    memcpy(*rec + n * TM_TRAJ_COLUMNS, row, TM_TRAJ_COLUMNS * sizeof *row);
+    memcpy(*rec + n * ncol, row, ncol * sizeof *row);
     *nrec = n + 1;
     return 0;
 }
@@ -938,21 +1212,27 @@ tm_status tm_trial_run(const tm_trial_setup *s, tm_trial_work *w, uint64_t seed,
         k++;
         CVodeGetDky(w->cvode, t, 1, w->yd);
         tm_vehicle_out o;
+        for (size_t i = 0; i < sizeof o / sizeof(double); i++)
+            ((double *)&o)[i] = NAN;
         int full = done || (k % record_every) == 1; /* contact quantities at 50 Hz */
         s->ops->outputs(w->params, &w->env, t, y, yd, full, &o);
         sample sm = {t, o.x, o.y, o.front_x, o.front_y, o.speed, o.seat_acc, o.slip_left,
-                     o.slip_right, o.torque_left, o.torque_right, o.sinkage_mean, o.heading};
+                     o.slip_right, o.torque_left, o.torque_right, o.sinkage_mean, o.heading,
+                     o.yaw_rate, o.drive_left, o.drive_right, o.tread, o.steer_moment,
+                     o.pressure_left, o.pressure_right, o.lat_acc, o.slip_angle_max, o.fy_max,
+                     o.mz_max, o.rack_force, o.sw_torque};
         if (push_sample(w, &sm) != 0) {
             r->status = TM_ENOMEM;
             snprintf(r->message, sizeof r->message, "out of memory for the samples");
             break;
         }
         if (record && full) {
-            double row[TM_TRAJ_COLUMNS] = {t, o.x, o.y, o.heading, o.speed, o.front_x, o.front_y,
-                                           o.rear_x, o.rear_y, o.articulation, o.steer, o.load_left,
-                                           o.load_right, o.load_front, o.slip_left, o.slip_right,
-                                           o.torque_left, o.torque_right, o.sinkage_mean, o.seat_acc};
-            if (record_row(record, nrec, row) != 0) {
+            double row[TM_TRAJ_COLUMNS + TM_EXTRA_MAX] = {
+                t, o.x, o.y, o.heading, o.speed, o.front_x, o.front_y, o.rear_x, o.rear_y,
+                o.articulation, o.steer, o.load_left, o.load_right, o.load_front, o.slip_left,
+                o.slip_right, o.torque_left, o.torque_right, o.sinkage_mean, o.seat_acc};
+            memcpy(row + TM_TRAJ_COLUMNS, o.extra, s->n_extra * sizeof *row);
+            if (record_row(record, nrec, row, TM_TRAJ_COLUMNS + s->n_extra) != 0) {
                 r->status = TM_ENOMEM;
                 snprintf(r->message, sizeof r->message, "out of memory for the trajectory");
                 break;

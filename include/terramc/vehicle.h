@@ -126,15 +126,39 @@ double tm_janosi_shear(const tm_soil *soil, double p, double j);
 
 /* ================================================================ vehicle models */
 
-/** Commands of the manoeuvre to the vehicle's controllers. */
+struct tm_maneuver;
+
+/** Shape of a command's time profile (tm_command_level). */
+typedef enum tm_shape {
+    TM_SHAPE_STEP = 0,   /**< smooth cubic STEP (SPEC §3.3: the multibody STEP function) */
+    TM_SHAPE_LINEAR = 1  /**< linear ramps (ramp_steer) */
+} tm_shape;
+
+/**
+ * Commands of the manoeuvre to the vehicle's controllers, filled by the vehicle's command()
+ * op from the manoeuvre. Every command is its full value times the level
+ * tm_command_level(cmd, t) in [0, 1]: 0 before t_on, rising to 1 at t_full, held until
+ * t_hold_end, falling back to 0 at t_off (t_hold_end = t_off = INFINITY: no return).
+ */
 typedef struct tm_command {
-    double speed;        /**< commanded forward speed [m/s] */
-    double steer;        /**< commanded steering input [rad] (tractor: front wheel angle at
-                              the axle centre, positive left) */
-    double articulation; /**< commanded articulation angle [rad] (positive: front body
-                              turned left relative to the rear body) */
-    double ramp_time;    /**< commands ramp from 0 over this time [s] */
+    double speed;        /**< commanded forward speed [m/s] (not scaled by the level for
+                              vehicles that start rolling) */
+    double steer;        /**< steering input [rad] (tractor: front wheel angle at the axle
+                              centre; Ackermann vehicle: steering-wheel angle), positive left */
+    double articulation; /**< articulation angle [rad] (positive: front body turned left) */
+    double omega_left;   /**< left drive sprocket / wheel speed [rad/s] (skid steering) */
+    double omega_right;  /**< right drive sprocket / wheel speed [rad/s] */
+    tm_shape shape;      /**< profile shape */
+    double t_on, t_full; /**< the profile rises from 0 at t_on to 1 at t_full [s] */
+    double t_hold_end, t_off; /**< and falls back from 1 at t_hold_end to 0 at t_off [s] */
+    /* kinematic values derived by the vehicle, read by the trial runner */
+    double kin_radius;   /**< kinematic turning radius of the reference point at full
+                              command [m] (INFINITY: straight) */
+    double kin_yaw_rate; /**< kinematic yaw rate at full command [rad/s] (0: straight) */
 } tm_command;
+
+/** Level of the command profile at time t, in [0, 1]; *rate (optional) gets d/dt [1/s]. */
+double tm_command_level(const tm_command *cmd, double t, double *rate);
 
 /** Everything a right-hand side may look at besides the state. Read-only during a run. */
 typedef struct tm_env {
@@ -146,7 +170,14 @@ typedef struct tm_env {
     double gravity;               /**< [m/s^2], 9.81 */
 } tm_env;
 
-/** Outputs of a vehicle at one instant (what trajectories and metrics are made of). */
+/** Most vehicle-specific trajectory columns a model may add (tm_vehicle_ops.columns). */
+#define TM_EXTRA_MAX 24
+
+/**
+ * Outputs of a vehicle at one instant (what trajectories and metrics are made of). The
+ * trial runner fills every field with NaN before calling outputs(): a model sets what it
+ * has; NaN means "not applicable" and is skipped by the metrics.
+ */
 typedef struct tm_vehicle_out {
     double x, y;                 /**< reference point [m] (tractor: rear track centre) */
     double heading;              /**< heading of the reference body [rad] */
@@ -158,11 +189,29 @@ typedef struct tm_vehicle_out {
     double steer;                /**< front wheel angle at the axle centre [rad] */
     double load_left, load_right;     /**< normal load of the left/right track or side [N] */
     double load_front;                /**< normal load of the front axle [N] */
-    double slip_left, slip_right;     /**< longitudinal slip 1 - v/(r omega) [-] */
+    double slip_left, slip_right;     /**< longitudinal slip 1 - v/(r omega) [-] (NaN when
+                                           the side's drive stands still) */
     double torque_left, torque_right; /**< drive torque per side [N m] */
     double sinkage_mean;         /**< mean sinkage of the track elements [m] */
     double seat_acc;             /**< driver-seat vertical acceleration [m/s^2] */
     double heave;                /**< ride heave of the CG [m] */
+    /* skid steering (loader, crawler) */
+    double drive_left, drive_right; /**< rim / belt speed r omega of each side [m/s] */
+    double tread;                /**< distance between the left and right contact centre
+                                      lines [m] */
+    double steer_moment;         /**< steering resistance moment: yaw moment of the ground
+                                      forces about the reference point, sign so that it is
+                                      positive when it opposes the yaw rate [N m] */
+    double pressure_left, pressure_right; /**< hydrostatic side pressure dp [Pa] */
+    /* front steering system (Ackermann vehicle) */
+    double lat_acc;              /**< lateral acceleration of the reference point [m/s^2] */
+    double slip_angle_max;       /**< largest |tyre slip angle| over the wheels [rad] */
+    double fy_max;               /**< largest |tyre lateral force| over the wheels [N] */
+    double mz_max;               /**< largest |tyre aligning torque| over the wheels [N m] */
+    double rack_force;           /**< steering rack force [N] */
+    double sw_torque;            /**< steering-wheel torque [N m] */
+    /** Vehicle-specific trajectory columns, named by tm_vehicle_ops.columns. */
+    double extra[TM_EXTRA_MAX];
 } tm_vehicle_out;
 
 /** A named numeric parameter of a model, with its unit, range and source. */
@@ -193,21 +242,47 @@ typedef struct tm_vehicle_ops {
      *  quantities (loads, sinkage), which cost a force evaluation. */
     void (*outputs)(const void *params, const tm_env *env, double t, const double *y,
                     const double *ydot, int full, tm_vehicle_out *out);
-    /** Largest steering inputs the vehicle allows [rad] (steer, articulation). */
-    void (*limits)(const void *params, double *steer_max, double *artic_max);
-    /** Steering command [rad] that puts the steering at its limit steer_max (e.g. the inner
-     *  wheel at its largest angle) with articulation artic, for a left turn. */
-    double (*steer_at_limit)(const void *params, double steer_max, double artic);
-    /** Kinematic turning radius of the reference point for given inputs [m]. */
-    double (*kinematic_radius)(const void *params, double steer, double articulation);
+    /** Commands (and kinematic radius and yaw rate) for a manoeuvre. TM_EINVAL with a
+     *  message naming the manoeuvre (or value) and what the model accepts otherwise. */
+    tm_status (*command)(const void *params, const struct tm_maneuver *man, tm_command *cmd,
+                         tm_error *err);
     /** Half the largest lateral and longitudinal extent from the reference point [m]. */
     void (*extent)(const void *params, double *front, double *rear, double *half_width);
+    /** Names of the model's extra trajectory columns (tm_vehicle_out.extra), *n of them
+     *  (<= TM_EXTRA_MAX), with units in the names ("fy_fl_N"); NULL: none. */
+    const char *const *(*columns)(const void *params, size_t *n);
+    /** Non-numeric [vehicle] keys the model accepts (NULL-terminated; NULL: none). */
+    const char *const *text_keys;
+    /** Read the text keys from cfg (e.g. a .tir file, relative to the file that names it);
+     *  called after the numeric parameters, before prepare(). NULL: nothing to read. */
+    tm_status (*configure)(void *params, const tm_config *cfg, tm_error *err);
+    /** Capabilities (TM_VF_* bits): which metric groups apply. */
+    unsigned features;
 } tm_vehicle_ops;
 
-/** Look up a model by name ("tractor"); NULL if unknown. */
-const tm_vehicle_ops *tm_vehicle_find(const char *name);
+/** tm_vehicle_ops.features bits. */
+enum {
+    TM_VF_SKID = 1u << 0,     /**< skid / track steering: drive speeds, tread, steering moment */
+    TM_VF_HYDRO = 1u << 1,    /**< hydrostatic side pressures */
+    TM_VF_FRONT_STEER = 1u << 2, /**< rack, steering wheel and tyre force outputs */
+    TM_VF_RIDE = 1u << 3      /**< seat acceleration (ISO 2631 a_wz) and sinkage outputs */
+};
 
-extern const tm_vehicle_ops tm_tractor_ops;
+/** Look up a model by name ("tractor", "loader", "crawler", "ackermann"); NULL if unknown. */
+const tm_vehicle_ops *tm_vehicle_find(const char *name);
+/** The registered models' names, comma separated (for messages). */
+const char *tm_vehicle_names(void);
+
+extern const tm_vehicle_ops tm_tractor_ops;   /**< vehicle/tractor.c, [T] */
+extern const tm_vehicle_ops tm_loader_ops;    /**< vehicle/loader.c, [L], [U] */
+extern const tm_vehicle_ops tm_crawler_ops;   /**< vehicle/crawler.c, [C] */
+extern const tm_vehicle_ops tm_ackermann_ops; /**< vehicle/ackermann.c, [S], [P] */
+
+/** Largest inner front wheel angle and articulation angle of the tractor [rad]. */
+void tm_tractor_limits(const void *params, double *steer_max, double *artic_max);
+/** Kinematic turning radius of the tractor's reference point for a front wheel angle at
+ *  the axle centre delta and articulation phi [m] ([T] eq. 12 in steady form). */
+double tm_tractor_kinematic_radius(const void *params, double delta, double phi);
 
 /** Centre front-wheel angle [rad] at which the inner front wheel of the tractor stands at
  *  inner [rad] with articulation phi (ideal Ackermann about the kinematic centre). */
@@ -215,23 +290,45 @@ double tm_tractor_centre_angle(const void *params, double inner, double phi);
 
 /* ================================================================ trials */
 
-/** Manoeuvres of SPEC §4. */
+/** Manoeuvres of SPEC §3-4. */
 typedef enum tm_maneuver_type {
     TM_MANEUVER_STRAIGHT = 0,        /**< straight-line offset test */
-    TM_MANEUVER_TURN_FRONT = 1,      /**< maximum front-wheel angle, `turns` turns */
-    TM_MANEUVER_TURN_ARTICULATED = 2 /**< maximum front angle plus maximum articulation */
+    TM_MANEUVER_TURN_FRONT = 1,      /**< tractor: maximum front-wheel angle, `turns` turns */
+    TM_MANEUVER_TURN_ARTICULATED = 2,/**< tractor: maximum front angle plus maximum articulation */
+    TM_MANEUVER_UNILATERAL = 3,      /**< skid steering: the inner side stopped (braked) */
+    TM_MANEUVER_PIVOT = 4,           /**< skid steering: sides counter-rotating at equal speed */
+    TM_MANEUVER_DIFFERENTIAL = 5,    /**< skid steering: inner/outer speed ratio speed_ratio */
+    TM_MANEUVER_RAMP_STEER = 6,      /**< front steering: steering wheel ramps to sw_angle and back */
+    TM_MANEUVER_COUNT = 7
 } tm_maneuver_type;
+
+/** INI word of a manoeuvre ("straight", "turn_front", ...), NULL when out of range. */
+const char *tm_maneuver_name(tm_maneuver_type type);
+/** 1 for the manoeuvres that turn in circles (turning-test metrics), else 0. */
+int tm_maneuver_is_turn(tm_maneuver_type type);
 
 typedef struct tm_maneuver {
     tm_maneuver_type type;
-    double speed;               /**< [m/s], > 0 */
+    double speed;               /**< [m/s], > 0 (skid steering: rim / belt speed of the
+                                     outer side when drive_omega is not given) */
     double distance;            /**< straight: distance to drive [m] */
     double turns;               /**< turning tests: number of full turns */
     double initial_heading;     /**< straight: heading error at the start [rad] */
     double lateral_offset;      /**< straight: lateral offset of the CG from the line [m] */
     int direction;              /**< turning tests: +1 left, -1 right */
     double start_x;             /**< distance of the reference point from the road start [m] */
-    double ramp_time;           /**< commands ramp in over this time [s] */
+    double ramp_time;           /**< commands rise (cubic STEP) from 0 over this time [s] */
+    double step_start, step_end;/**< skid steering: the drive input's cubic STEP runs from
+                                     step_start to step_end [s] (SPEC §3.3: 1 s, 3 s); NaN:
+                                     the vehicle's default */
+    double drive_omega;         /**< skid steering: outer drive speed [rad/s] (SPEC §3.3:
+                                     4.5); 0: speed / drive radius */
+    double speed_ratio;         /**< differential: inner / outer drive speed, [-1, 1) */
+    double sw_angle;            /**< ramp_steer: peak steering-wheel angle [rad] (70 deg) */
+    double sw_rate;             /**< ramp_steer: steering-wheel rate of the ramps [rad/s] */
+    double hold_time;           /**< ramp_steer: time at the peak angle [s] */
+    double steer_start;         /**< ramp_steer: straight running before the ramp [s] */
+    double settle_time;         /**< ramp_steer: running after the return to 0 [s] */
 } tm_maneuver;
 
 /** Solver settings. */
@@ -276,7 +373,7 @@ void tm_trial_work_reset(tm_trial_work *work);
 tm_status tm_trial_work_set(tm_trial_work *work, const char *section, const char *key,
                             double value, tm_error *err);
 
-/** Metric names of SPEC §4 (issue #3), in a fixed order; values NaN when not applicable. */
+/** Metric names of SPEC §3-4, in a fixed order; values NaN when not applicable. */
 enum tm_metric_id {
     TM_M_OFFSET_FRONT, TM_M_OFFSET_REAR, TM_M_DEV_FRONT, TM_M_DEV_REAR,
     TM_M_SPEED_MAX, TM_M_SPEED_MIN, TM_M_SPEED_MEAN, TM_M_SPEED_STD,
@@ -284,6 +381,12 @@ enum tm_metric_id {
     TM_M_SLIP_INNER, TM_M_SLIP_OUTER, TM_M_TORQUE_INNER, TM_M_TORQUE_OUTER,
     TM_M_SLIP_LEFT, TM_M_SLIP_RIGHT, TM_M_TORQUE_LEFT, TM_M_TORQUE_RIGHT,
     TM_M_SINKAGE_MEAN, TM_M_AWZ, TM_M_DISTANCE, TM_M_TIME,
+    /* skid steering (issue #6) */
+    TM_M_YAW_RATE_MEAN, TM_M_STEER_MOMENT, TM_M_PIVOT_TIME_360,
+    TM_M_PRESSURE_LEFT, TM_M_PRESSURE_RIGHT, TM_M_PRESSURE_INNER, TM_M_PRESSURE_OUTER,
+    /* front steering, ramp_steer (issue #6) */
+    TM_M_YAW_RATE_MAX, TM_M_LAT_ACC_MAX, TM_M_SLIP_ANGLE_MAX, TM_M_FY_MAX, TM_M_MZ_MAX,
+    TM_M_RACK_FORCE_MAX, TM_M_SW_TORQUE_MAX,
     TM_M_COUNT
 };
 /** JSON name of metric i ("offset_front_m", ...). */
@@ -306,14 +409,23 @@ typedef struct tm_trial_result {
     size_t n_samples;                 /**< trajectory samples (if recorded) */
 } tm_trial_result;
 
-/** Trajectory columns written to trajectory.csv. */
+/** The metrics a set-up yields (by manoeuvre and the vehicle's features), in the enum's
+ *  order: ids[0..return-1] (max >= TM_M_COUNT is always enough). */
+size_t tm_trial_setup_metrics(const tm_trial_setup *setup, int *ids, size_t max);
+
+/** Common trajectory columns (trajectory.csv starts with these; then the vehicle's
+ *  tm_trial_setup_columns() extra columns). */
 #define TM_TRAJ_COLUMNS 20
 const char *tm_traj_column(int i);
+/** All trajectory columns of a set-up (common + the vehicle's): *n of them. Column i's
+ *  name for i < *n. Rows recorded by tm_trial_run have *n doubles. */
+const char *tm_trial_setup_column(const tm_trial_setup *setup, size_t i);
+size_t tm_trial_setup_ncolumns(const tm_trial_setup *setup);
 
 /**
  * Run trial (seed, trial): generate the road from the setup's plan with the worker's
  * arrays, integrate, compute the metrics. record != NULL: trajectory rows
- * (TM_TRAJ_COLUMNS doubles each) are appended to *record (realloc'ed; *nrec rows).
+ * (tm_trial_setup_ncolumns() doubles each) are appended to *record (realloc'ed; *nrec rows).
  * A solver failure is reported in result->status/message (never aborts).
  * Parameter overrides (Monte Carlo draws) go through the configuration, not here.
  */
