@@ -509,6 +509,101 @@ out:
     return st;
 }
 
+/* Time-series figures of the vehicle-specific trajectory columns: a figure is drawn when
+ * its columns are all in trajectory.csv (the Ackermann vehicle's per-wheel tyre and
+ * steering quantities, the skid-steer vehicles' drive torques, slips and pressures). */
+typedef struct series_fig {
+    const char *file, *title, *ylabel;
+    double scale;               /* value shown = column * scale */
+    const char *cols[4], *labels[4];
+} series_fig;
+
+static const series_fig SERIES[] = {
+    {"sw_torque.png", "Steering-wheel torque", "M_{sw} [N m]", 1.0,
+     {"sw_torque_Nm"}, {"steering-wheel torque"}},
+    {"rack_force.png", "Steering rack force", "F_{rack} [kN]", 1e-3,
+     {"rack_force_N"}, {"rack force"}},
+    {"slip_angles.png", "Tyre slip angles", "slip angle [deg]", 180.0 / M_PI,
+     {"alpha_fl_rad", "alpha_fr_rad", "alpha_rl_rad", "alpha_rr_rad"},
+     {"front left", "front right", "rear left", "rear right"}},
+    {"tyre_fy.png", "Tyre lateral forces (Magic Formula 5.2)", "F_{y} [kN]", 1e-3,
+     {"fy_fl_N", "fy_fr_N", "fy_rl_N", "fy_rr_N"},
+     {"front left", "front right", "rear left", "rear right"}},
+    {"tyre_mz.png", "Tyre aligning torques (Magic Formula 5.2)", "M_{z} [N m]", 1.0,
+     {"mz_fl_Nm", "mz_fr_Nm", "mz_rl_Nm", "mz_rr_Nm"},
+     {"front left", "front right", "rear left", "rear right"}},
+    {"drive_torque.png", "Drive torque per side", "torque [kN m]", 1e-3,
+     {"torque_left_Nm", "torque_right_Nm", "omega_left_radps"}, {"left", "right", NULL}},
+    {"side_slip.png", "Slip per side, 1 - u / (r omega)", "slip [-]", 1.0,
+     {"slip_left", "slip_right", "omega_left_radps"}, {"left", "right", NULL}},
+    {"pressure.png", "Hydrostatic side pressures", "dp [MPa]", 1e-6,
+     {"pressure_left_Pa", "pressure_right_Pa"}, {"left", "right"}},
+};
+
+static tm_status trial_series(const char *dir, const char *subtitle, int w, int h, int *written,
+                              tm_error *err)
+{
+    char p[4096];
+    snprintf(p, sizeof p, "%s/trajectory.csv", dir);
+    table t;
+    tm_status st = table_read(p, &t, err);
+    if (st != TM_OK)
+        return st;
+    int ct = table_col(&t, "t_s");
+    double *tv = ct >= 0 ? column(&t, ct) : NULL;
+    for (size_t f = 0; tv && st == TM_OK && f < sizeof SERIES / sizeof SERIES[0]; f++) {
+        const series_fig *sf = &SERIES[f];
+        int have = 1;
+        for (size_t k = 0; k < 4 && sf->cols[k]; k++)
+            have &= table_col(&t, sf->cols[k]) >= 0;
+        if (!have || t.nrow < 2)
+            continue;
+        double lo = INFINITY, hi = -INFINITY;
+        double *v[4] = {NULL, NULL, NULL, NULL};
+        size_t nl = 0;
+        for (size_t k = 0; k < 4 && sf->cols[k] && sf->labels[k]; k++) {
+            v[k] = column(&t, table_col(&t, sf->cols[k]));
+            if (!v[k])
+                break;
+            for (size_t i = 0; i < t.nrow; i++) {
+                v[k][i] *= sf->scale;
+                if (isfinite(v[k][i])) {
+                    lo = fmin(lo, v[k][i]);
+                    hi = fmax(hi, v[k][i]);
+                }
+            }
+            nl = k + 1;
+        }
+        tm_fig *fig = NULL;
+        if (nl > 0 && isfinite(lo)) {
+            double span = hi - lo > 0 ? hi - lo : fmax(fabs(hi), 1.0);
+            st = tm_fig_create(w, h, &fig, err);
+            if (st == TM_OK)
+                st = tm_fig_title(fig, sf->title, subtitle, err);
+            if (st == TM_OK)
+                st = tm_fig_axis(fig, TM_AXIS_X, TM_SCALE_LINEAR, tv[0], tv[t.nrow - 1], "t [s]", 1.0, err);
+            if (st == TM_OK)
+                st = tm_fig_axis(fig, TM_AXIS_Y, TM_SCALE_LINEAR, lo - 0.08 * span, hi + 0.30 * span,
+                                 sf->ylabel, 1.0, err);
+            if (st == TM_OK)
+                tm_fig_legend(fig, TM_LEGEND_UPPER_RIGHT);
+            for (size_t k = 0; k < nl && st == TM_OK; k++) {
+                tm_style ls = tm_style_line(tm_palette((int)k), k ? 2.0 : 2.5);
+                ls.dash = k % 2 ? TM_DASH_DASHED : TM_DASH_SOLID;
+                st = tm_fig_line(fig, tv, v[k], t.nrow, &ls, nl > 1 ? sf->labels[k] : NULL, err);
+            }
+            if (st == TM_OK)
+                st = save(fig, dir, sf->file, written, err);
+        }
+        tm_fig_free(fig);
+        for (size_t k = 0; k < 4; k++)
+            free(v[k]);
+    }
+    free(tv);
+    table_free(&t);
+    return st;
+}
+
 static tm_status trial_impl(const char *dir, int width, int height, int *written, tm_fig **keep,
                             tm_error *err)
 {
@@ -541,6 +636,8 @@ static tm_status trial_impl(const char *dir, int width, int height, int *written
     if (turning)
         TRY(trial_relative(dir, &tr, json_num(met, "radius_mean_m"), json_num(met, "speed_mean_mps"),
                            sub, width, height, written, err));
+    if (!keep)
+        TRY(trial_series(dir, sub, width, height, written, err));
 out:
     traj_free(&tr);
     cJSON_Delete(j);

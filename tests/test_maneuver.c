@@ -1,0 +1,214 @@
+/*
+ * test_maneuver.c — the vehicle-independent manoeuvre layer (issue #6): command time
+ * profiles (cubic STEP of SPEC §3.3, linear ramps of ramp_steer), manoeuvre names, the
+ * metric list of a set-up, a model refusing a manoeuvre it does not do (library message
+ * and CLI exit 2), and the new [maneuver] keys' range checks.
+ */
+#include "testutil.h"
+
+#include "terramc/vehicle.h"
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+static tm_command profile(tm_shape shape, double on, double full, double hold_end, double off)
+{
+    tm_command c;
+    memset(&c, 0, sizeof c);
+    c.shape = shape;
+    c.t_on = on;
+    c.t_full = full;
+    c.t_hold_end = hold_end;
+    c.t_off = off;
+    return c;
+}
+
+/* SPEC §3.3: 0 at 1 s, full at 3 s, the cubic u^2 (3 - 2u) between, C1 at both ends. */
+static void test_step_profile(void **state)
+{
+    (void)state;
+    tm_command c = profile(TM_SHAPE_STEP, 1.0, 3.0, INFINITY, INFINITY);
+    double r;
+    assert_double_equal(tm_command_level(&c, 0.5, &r), 0.0, 0.0);
+    assert_double_equal(r, 0.0, 0.0);
+    assert_double_equal(tm_command_level(&c, 1.0, &r), 0.0, 1e-15);
+    assert_double_equal(tm_command_level(&c, 2.0, &r), 0.5, 1e-15);
+    assert_double_equal(r, 1.5 / 2.0, 1e-12); /* 6 u (1 - u) / T at u = 1/2, T = 2 s */
+    assert_double_equal(tm_command_level(&c, 1.5, NULL), 0.25 * 0.25 * (3.0 - 0.5), 1e-15);
+    assert_double_equal(tm_command_level(&c, 3.0, &r), 1.0, 1e-15);
+    assert_double_equal(tm_command_level(&c, 50.0, &r), 1.0, 0.0);
+    assert_double_equal(r, 0.0, 0.0);
+    /* the rate is the derivative of the level (central difference) */
+    for (double t = 1.05; t < 3.0; t += 0.1) {
+        double h = 1e-6, rr;
+        tm_command_level(&c, t, &rr);
+        double fd = (tm_command_level(&c, t + h, NULL) - tm_command_level(&c, t - h, NULL)) / (2 * h);
+        assert_double_equal(rr, fd, 1e-6);
+    }
+    /* no rise time: a jump at t_on */
+    tm_command j = profile(TM_SHAPE_STEP, 0.0, 0.0, INFINITY, INFINITY);
+    assert_double_equal(tm_command_level(&j, 0.0, &r), 1.0, 0.0);
+    assert_double_equal(r, 0.0, 0.0);
+}
+
+/* ramp_steer: linear up over [1, 2] s, hold to 3 s, linear down to 0 at 4 s. */
+static void test_trapezoid_profile(void **state)
+{
+    (void)state;
+    tm_command c = profile(TM_SHAPE_LINEAR, 1.0, 2.0, 3.0, 4.0);
+    double r;
+    assert_double_equal(tm_command_level(&c, 0.9, &r), 0.0, 0.0);
+    assert_double_equal(tm_command_level(&c, 1.25, &r), 0.25, 1e-15);
+    assert_double_equal(r, 1.0, 1e-15);
+    assert_double_equal(tm_command_level(&c, 2.5, &r), 1.0, 1e-15);
+    assert_double_equal(r, 0.0, 0.0);
+    assert_double_equal(tm_command_level(&c, 3.5, &r), 0.5, 1e-15);
+    assert_double_equal(r, -1.0, 1e-15);
+    assert_double_equal(tm_command_level(&c, 4.5, &r), 0.0, 1e-15);
+}
+
+static void test_maneuver_names(void **state)
+{
+    (void)state;
+    static const char *const names[] = {"straight", "turn_front", "turn_articulated", "unilateral",
+                                        "pivot", "differential", "ramp_steer"};
+    for (int i = 0; i < TM_MANEUVER_COUNT; i++)
+        assert_string_equal(tm_maneuver_name((tm_maneuver_type)i), names[i]);
+    assert_null(tm_maneuver_name(TM_MANEUVER_COUNT));
+    assert_false(tm_maneuver_is_turn(TM_MANEUVER_STRAIGHT));
+    assert_false(tm_maneuver_is_turn(TM_MANEUVER_RAMP_STEER));
+    assert_true(tm_maneuver_is_turn(TM_MANEUVER_TURN_FRONT));
+    assert_true(tm_maneuver_is_turn(TM_MANEUVER_PIVOT));
+    assert_true(tm_maneuver_is_turn(TM_MANEUVER_UNILATERAL));
+    assert_true(tm_maneuver_is_turn(TM_MANEUVER_DIFFERENTIAL));
+}
+
+static tm_status setup_with(const char *const *sets, tm_trial_setup **s, tm_error *e)
+{
+    tm_config *cfg = NULL;
+    if (tm_config_load("examples/tractor_straight_B.ini", &cfg, e) != TM_OK)
+        fail_msg("%s", e->message);
+    for (size_t i = 0; sets[i]; i++)
+        if (tm_config_set(cfg, sets[i], e) != TM_OK)
+            fail_msg("%s", e->message);
+    tm_status st = tm_trial_setup_create(cfg, s, e);
+    tm_config_free(cfg);
+    return st;
+}
+
+/* The tractor's metric lists are the turning-test and straight-line lists of issue #3:
+ * nothing of the skid-steer or front-steer groups. */
+static void test_metric_lists(void **state)
+{
+    (void)state;
+    tm_trial_setup *s = NULL;
+    tm_error e;
+    const char *straight[] = {NULL};
+    assert_int_equal(setup_with(straight, &s, &e), TM_OK);
+    int ids[TM_M_COUNT];
+    size_t n = tm_trial_setup_metrics(s, ids, TM_M_COUNT);
+    assert_int_equal(n, 16);
+    assert_int_equal(ids[0], TM_M_OFFSET_FRONT);
+    for (size_t i = 0; i < n; i++) {
+        assert_true(ids[i] < TM_M_YAW_RATE_MEAN);
+        assert_non_null(tm_metric_name(ids[i]));
+    }
+    tm_trial_setup_free(s);
+    const char *turn[] = {"maneuver.type=turn_front", "road.length=24", "road.width=24", "road.dy=0.17", NULL};
+    assert_int_equal(setup_with(turn, &s, &e), TM_OK);
+    n = tm_trial_setup_metrics(s, ids, TM_M_COUNT);
+    assert_int_equal(n, 15);
+    assert_int_equal(ids[0], TM_M_RADIUS_MEAN);
+    for (size_t i = 0; i < n; i++)
+        assert_true(ids[i] < TM_M_YAW_RATE_MEAN);
+    /* the trajectory has the 20 common columns and no extra for the tractor */
+    assert_int_equal(tm_trial_setup_ncolumns(s), TM_TRAJ_COLUMNS);
+    assert_string_equal(tm_trial_setup_column(s, 0), "t_s");
+    assert_null(tm_trial_setup_column(s, TM_TRAJ_COLUMNS));
+    tm_trial_setup_free(s);
+}
+
+/* A manoeuvre the model does not do is refused, naming the manoeuvre and the model's own. */
+static void test_tractor_refuses_skid_maneuvers(void **state)
+{
+    (void)state;
+    static const char *const skid[] = {"pivot", "unilateral", "differential", "ramp_steer"};
+    for (size_t i = 0; i < 4; i++) {
+        char set[64];
+        snprintf(set, sizeof set, "maneuver.type=%s", skid[i]);
+        const char *sets[] = {set, NULL};
+        tm_trial_setup *s = NULL;
+        tm_error e;
+        assert_int_equal(setup_with(sets, &s, &e), TM_EINVAL);
+        assert_null(s);
+        assert_non_null(strstr(e.message, skid[i]));
+        assert_non_null(strstr(e.message, "turn_articulated"));
+    }
+}
+
+/* Range checks of the new keys, one message each naming the key. */
+static void test_new_keys_ranges(void **state)
+{
+    (void)state;
+    static const char *const bad[][2] = {
+        {"maneuver.speed_ratio=1", "speed_ratio"},
+        {"maneuver.speed_ratio=-1.5", "speed_ratio"},
+        {"maneuver.drive_omega=-1", "drive_omega"},
+        {"maneuver.sw_angle_deg=0", "sw_angle_deg"},
+        {"maneuver.sw_rate_degps=-5", "sw_rate_degps"},
+        {"maneuver.hold_time=-1", "hold_time"},
+        {"maneuver.step_start=1", "step_end"},
+        {"maneuver.step_end=4", "step_start"},
+        {"vehicle.model=bulldozer", "tractor"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        const char *sets[3] = {bad[i][0], NULL, NULL};
+        tm_trial_setup *s = NULL;
+        tm_error e;
+        assert_int_equal(setup_with(sets, &s, &e), TM_EINVAL);
+        if (!strstr(e.message, bad[i][1]))
+            fail_msg("'%s': message '%s' does not name %s", bad[i][0], e.message, bad[i][1]);
+    }
+    const char *order[] = {"maneuver.step_start=3", "maneuver.step_end=2", NULL};
+    tm_trial_setup *s = NULL;
+    tm_error e;
+    assert_int_equal(setup_with(order, &s, &e), TM_EINVAL);
+    assert_non_null(strstr(e.message, "step_end"));
+}
+
+/* The command line: one message, exit status 2, no output written. */
+static void test_cli_refuses_maneuver(void **state)
+{
+    (void)state;
+    char dir[512], bin[600], args[2048];
+    tu_cli_open(dir, sizeof dir, bin, sizeof bin);
+    snprintf(args, sizeof args, "trial examples/tractor_straight_B.ini --set maneuver.type=pivot --out '%s/o' --quiet",
+             dir);
+    assert_int_equal(tu_cli_run(bin, dir, args), 2);
+    char *msg = tu_slurp_in(dir, "err.txt");
+    assert_non_null(msg);
+    assert_non_null(strstr(msg, "pivot"));
+    size_t lines = 0;
+    for (const char *c = msg; *c; c++)
+        lines += *c == '\n';
+    assert_int_equal(lines, 1);
+    free(msg);
+    assert_false(tu_exists(strcat(dir, "/o/metrics.json")));
+    dir[strlen(dir) - strlen("/o/metrics.json")] = '\0';
+    tu_cli_close(dir);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_step_profile),
+        cmocka_unit_test(test_trapezoid_profile),
+        cmocka_unit_test(test_maneuver_names),
+        cmocka_unit_test(test_metric_lists),
+        cmocka_unit_test(test_tractor_refuses_skid_maneuvers),
+        cmocka_unit_test(test_new_keys_ranges),
+        cmocka_unit_test(test_cli_refuses_maneuver),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
