@@ -18,7 +18,7 @@ static const char *const usage =
     "             verify its spectrum, write CSV / OpenCRG, report JSON\n"
     "  classify   fit Gd(n0) and w, class, RMS and IRI of a measured profile (CSV)\n"
     "  mesh       a 2-D road field as a TIN within a vertical tolerance (OFF/OBJ/PLY/STL)\n"
-    "  trial      one seeded vehicle manoeuvre (tractor) over a graded road\n"
+    "  trial      one seeded vehicle manoeuvre (tractor, loader, crawler, ackermann) over a graded road\n"
     "  run        a Monte Carlo study of seeded trials (threads; MPI with mpirun)\n"
     "  plot       (re)draw the figures of a trial or study directory\n"
     "  help CMD   show the options of CMD\n"

@@ -1,13 +1,26 @@
 /*
- * bench_vehicle.c — CPU time per 20 m straight-line trial of the tractor on class B
- * (issue #3 target <= 10 ms), steps and right-hand-side evaluations, with BDF (dense
- * Newton) and Adams (fixed point) on the same trials; and per turning trial. Prints
- * numbers, never fails on time.
+ * bench_vehicle.c — CPU time per trial of every vehicle model (issue #3: the tractor's
+ * 20 m straight run on class B, target <= 10 ms; issue #6: the loader, crawler and
+ * Ackermann examples), steps and right-hand-side evaluations, BDF (dense Newton) against
+ * Adams (fixed point) for the tractor. "ode" is the integration's CPU time (tm_trial_result
+ * cpu_s), "total" the whole tm_trial_run (road field, integration, metrics); the ratio is
+ * against the tractor's straight run measured first in the same process. Prints numbers,
+ * never fails on time.
  */
 #include "terramc/vehicle.h"
 
 #include <stdio.h>
 #include <stdlib.h>
+#include <time.h>
+
+static double cpu_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double baseline_ms; /* total CPU per trial of the first bench() call */
 
 static void bench(const char *ini, const char *method, int trials)
 {
@@ -31,12 +44,14 @@ static void bench(const char *ini, const char *method, int trials)
         fprintf(stderr, "bench_vehicle: %s\n", e.message);
         exit(1);
     }
-    double cpu = 0.0, best = 1e30;
+    double cpu = 0.0, best = 1e30, total = 0.0;
     long steps = 0, rhs = 0;
     int ok = 0;
     for (int i = 0; i < trials; i++) {
         tm_trial_result r;
+        double c0 = cpu_now();
         tm_trial_run(s, w, (uint64_t)i + 1, 0, &r, NULL, NULL);
+        total += cpu_now() - c0;
         if (r.status == TM_OK)
             ok++;
         cpu += r.cpu_s;
@@ -45,19 +60,35 @@ static void bench(const char *ini, const char *method, int trials)
         steps += r.steps;
         rhs += r.rhs_evals;
     }
-    printf("  %-34s %-5s %6.1f ms/trial (best %.1f) %7ld steps %7ld rhs evals  (%d/%d ok)\n", ini,
-           method, cpu / trials * 1e3, best * 1e3, steps / trials, rhs / trials, ok, trials);
+    double tot_ms = total / trials * 1e3;
+    if (baseline_ms <= 0.0)
+        baseline_ms = tot_ms;
+    printf("  %-38s %-5s ode %7.1f ms (best %6.1f)  total %7.1f ms  x%5.2f  %7ld steps %7ld rhs  (%d/%d ok)\n",
+           ini, method, cpu / trials * 1e3, best * 1e3, tot_ms, tot_ms / baseline_ms, steps / trials,
+           rhs / trials, ok, trials);
     tm_trial_work_free(w);
     tm_trial_setup_free(s);
 }
 
 int main(void)
 {
-    printf("tractor trials (CPU time of the integration, one core; target <= 10 ms for the 20 m straight run)\n");
+    printf("CPU time per trial, one core (ode: integration; total: road + integration + metrics;\n"
+           "x: total against the tractor's straight run; target <= 10 ms for that run)\n");
+    printf("tractor ([T])\n");
     bench("examples/tractor_straight_B.ini", "bdf", 20);
     bench("examples/tractor_straight_B.ini", "adams", 3);
     bench("examples/tractor_straight_E.ini", "bdf", 5);
     bench("examples/tractor_turn_front.ini", "bdf", 3);
     bench("examples/tractor_turn_articulated.ini", "bdf", 3);
+    printf("tracked crawler ([C])\n");
+    bench("examples/crawler_straight.ini", "bdf", 5);
+    bench("examples/crawler_differential.ini", "bdf", 3);
+    bench("examples/crawler_unilateral.ini", "bdf", 3);
+    bench("examples/crawler_pivot.ini", "bdf", 3);
+    printf("skid-steer loader ([L], [U])\n");
+    bench("examples/loader_unilateral.ini", "bdf", 3);
+    bench("examples/loader_pivot.ini", "bdf", 3);
+    printf("Ackermann front steering, Magic Formula tyres ([S], [P])\n");
+    bench("examples/ackermann_ramp_steer.ini", "bdf", 5);
     return 0;
 }
