@@ -789,6 +789,18 @@ tm_status tm_trial_work_set(tm_trial_work *w, const char *section, const char *k
             w->man.lateral_offset = v;
             return TM_OK;
         }
+        double *mt = !strcmp(key, "speed_ratio") ? &w->man.speed_ratio
+                     : !strcmp(key, "drive_omega") ? &w->man.drive_omega
+                     : !strcmp(key, "sw_angle_deg") ? &w->man.sw_angle : NULL;
+        if (mt) {
+            double lo = mt == &w->man.speed_ratio ? -1.0 : 0.0, hi = mt == &w->man.speed_ratio ? 0.999
+                                                                   : mt == &w->man.drive_omega ? 200.0 : 1080.0;
+            if (v < lo || v > hi || (mt == &w->man.sw_angle && !(v > 0.0)))
+                return tm_error_set(err, TM_EINVAL, "[maneuver] %s = %g is out of range: valid range [%g, %g]%s", key, v,
+                                    lo, hi, mt == &w->man.sw_angle ? " (> 0)" : "");
+            *mt = mt == &w->man.sw_angle ? v * M_PI / 180.0 : v;
+            return derive(s->ops, w->params, &w->man, &w->env.cmd, err);
+        }
         if (!strcmp(key, "speed")) {
             if (!(v > 0.0) || v > 60.0)
                 return tm_error_set(err, TM_EINVAL, "[maneuver] speed = %g m/s is out of range: it must be > 0 (at most 60)", v);
@@ -827,7 +839,8 @@ tm_status tm_trial_work_set(tm_trial_work *w, const char *section, const char *k
         return TM_OK;
     }
     return tm_error_set(err, TM_EINVAL, "[%s] %s cannot vary per trial: random values are allowed for [vehicle] "
-                        "parameters, [maneuver] initial_heading_deg, lateral_offset and speed, [ground] "
+                        "parameters, [maneuver] initial_heading_deg, lateral_offset, speed, speed_ratio, "
+                        "drive_omega and sw_angle_deg, [ground] "
                         "friction and soil values and [road] gd0", section, key);
 }
 

@@ -367,7 +367,8 @@ const tm_road_spec *tm_trial_setup_road(const tm_trial_setup *setup);
  *  a trial's draws). */
 void tm_trial_work_reset(tm_trial_work *work);
 /** Set one value for the next trials of this worker (a Monte Carlo draw): any [vehicle]
- *  parameter, [maneuver] initial_heading_deg / lateral_offset / speed, [ground] mu, K and
+ *  parameter, [maneuver] initial_heading_deg / lateral_offset / speed / speed_ratio /
+ *  drive_omega / sw_angle_deg (the model's commands are derived again), [ground] mu, K and
  *  the soil values, [road] gd0 (rescales the field). TM_EINVAL naming the key and its
  *  range otherwise. */
 tm_status tm_trial_work_set(tm_trial_work *work, const char *section, const char *key,
