@@ -1071,7 +1071,14 @@ static void compute_metrics(tm_trial_work *w, tm_trial_result *r)
         q[i] = sm[i].x - sm[0].x;
     double quarter_t = 0.5 * M_PI / fmax(fabs(w->env.cmd.kin_yaw_rate), 1e-6);
     size_t min_sep = (size_t)(0.5 * quarter_t / s->solver.output_dt);
-    r->n_radius = tm_turn_radii(q, n, min_sep, r->radius, TM_MAX_HALF_TURNS, r->drift, &r->n_drift);
+    /* extrema only after the first eighth of a turn (the first true one is at a quarter
+     * turn): a vehicle that starts at rest and waits for its drive (skid steering: the
+     * STEP from t_on) creeps a little on the sloped road before it moves off, and that
+     * creep is no half-turn extremum */
+    size_t i0 = 0;
+    while (i0 + 2 < n && fabs(sm[i0].heading - sm[0].heading) < 0.25 * M_PI)
+        i0++;
+    r->n_radius = tm_turn_radii(q + i0, n - i0, min_sep, r->radius, TM_MAX_HALF_TURNS, r->drift, &r->n_drift);
     double sum = 0.0;
     for (size_t i = 0; i < r->n_radius; i++)
         sum += r->radius[i];
