@@ -1,0 +1,589 @@
+/*
+ * crawler.c — the all-hydraulic tracked crawler chassis of [C] (SPEC §3.3), a
+ * tm_vehicle_ops model.
+ *
+ * What it models: one rigid chassis on two rubber tracks (gauge B between the track centre
+ * lines, contact length L, width b). Each track's sprocket speed is imposed by the
+ * hydrostatic drive (stiff: the pump and motor hold the commanded speed whatever the load),
+ *     omega_s(t) = level(t) * omega_cmd,s        level: the cubic STEP of SPEC §3.3,
+ * and the ground forces follow from the slip between belt and ground. Planar dynamics of
+ * the chassis (x, y, heading) with ride dynamics (heave, pitch, roll of the same rigid
+ * body), track contact elements along each track exactly as the rear tracks of the tractor
+ * (vehicle/tractor.c).
+ *
+ * State y (12): reference point A = (x, y) (the chassis centre: midway between the track
+ *   centre lines, at the middle of the contact length), heading theta, v_A (world x, y),
+ *   yaw rate omega | z_g, s_p, s_r (CG heave, pitch slope = rise per metre forward, roll
+ *   slope = rise per metre leftward) and their rates.
+ *
+ * Planar equations (CG at c = A + d e, d = cg_x; e = (cos, sin) theta, n = (-sin, cos)):
+ *     m a_c = F,   I_z alpha = M_A - d (e x F),   a_A = a_c - d (alpha n - omega^2 e)
+ *   with F, M_A the sum of the ground forces and their yaw moment about A.
+ * Ride (small angles, element at chassis coordinates (xi, eta), CG at (d, 0), height h_g):
+ *     z_i = z_g + (xi_i - d) s_p + eta_i s_r
+ *     M z_g'' = sum N_i - M g
+ *     I_p s_p'' = sum N_i (xi_i - d) + h_g sum F_xi,i
+ *     I_r s_r'' = sum N_i eta_i + h_g sum F_eta,i
+ *   The normal force acts along the road's normal: its in-plane part -N grad(h) is added.
+ * Tracks: Ne elements per track, each of length L/Ne and width b. Normal force from the
+ *   ground model (rigid: the track's own stiffness; soft soil: Bekker [C] eq. 4.2 with the
+ *   unloading branch eq. 4.3 through the soil memory of the elements ahead of it, i.e.
+ *   nearer the end where the belt enters contact). Slip velocity of an element relative
+ *   to the ground s = (u - r omega_s, w) in the chassis frame; shear displacement
+ *   j = |s| x_e / max(|r omega_s|, v_min) with x_e the distance from the entering end
+ *   (SPEC §2: j(x) = i x); the shear force is the ground's capacity ([C] eq. 4.4 Janosi on
+ *   soil, Coulomb mu N with the same law on rigid ground) along -s. Resistances along the
+ *   track: the soil's compaction resistance and the track's rolling resistance f N.
+ *   Sprocket torque (reaction of the imposed speed): T_s = r * sum of the track's
+ *   longitudinal shear forces.
+ *
+ * Outputs for SPEC §3.3 / §4: slips 1 - u_s / (r omega_s) with u_s = u -+ omega B/2,
+ *   sprocket torques, the steering resistance moment (yaw moment of the lateral shear
+ *   forces about A, positive when it opposes the yaw rate — the moment of *all* ground
+ *   forces is I_z alpha, zero in steady turning) and beside it the classical values:
+ *   M = G L mu / 8 per track with mu = mu_max / (0.85 + 0.15 R/B), and the outer track's
+ *   drive force F2 = G f/2 + G L mu / (4 B).
+ *
+ * Parameters: [C] does not publish its chassis' mass and dimensions; every value of the
+ * param table is assumed with its reasoning (docs/vehicles_crawler.md,
+ * examples/vehicles/crawler.ini).
+ */
+#include "terramc/vehicle.h"
+
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include <sundials/sundials_dense.h>
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+#define NE_MAX 32
+/* Belt speed below which the shear displacement uses v_min instead (a braked or starting
+ * track): the contact time of a belt point is then x_e / v_min (assumed 0.05 m/s, the
+ * tractor's value). */
+#define V_MIN 0.05
+
+typedef struct crawler_params {
+    double mass;             /* kg, assumed */
+    double Iz;               /* yaw inertia kg m^2, assumed */
+    double I_pitch, I_roll;  /* ride inertias about the CG kg m^2, assumed */
+    double h_cg;             /* CG height m, assumed */
+    double cg_x;             /* CG ahead of the chassis centre m, assumed 0 */
+    double track_gauge;      /* B m, assumed */
+    double track_width;      /* b m, assumed */
+    double track_length;     /* contact length L m, assumed */
+    double elements;         /* contact elements per track */
+    double track_stiffness;  /* N/m per track */
+    double track_damping;    /* N s/m per track */
+    double sprocket_radius;  /* m */
+    double rolling_resistance; /* f, - */
+    double seat_x, seat_y;   /* seat position from A in the chassis frame m */
+} crawler_params;
+
+#define P(f) offsetof(crawler_params, f)
+static const tm_param_def crawler_table[] = {
+    {"mass", "kg", 1.0, 1e6, "assumed: 2000 kg, a small rubber-track carrier chassis ([C] gives no mass)", P(mass)},
+    {"Iz", "kg m^2", 1e-3, 1e7, "derived: m (2.0^2 + 1.4^2)/12, a 2.0 m x 1.4 m box", P(Iz)},
+    {"I_pitch", "kg m^2", 1e-3, 1e7, "derived: m (2.0^2 + 1.0^2)/12, 2.0 m long, 1.0 m high", P(I_pitch)},
+    {"I_roll", "kg m^2", 1e-3, 1e7, "derived: m (1.4^2 + 1.0^2)/12, 1.4 m wide, 1.0 m high", P(I_roll)},
+    {"h_cg", "m", 0.0, 5.0, "assumed: 0.5 m", P(h_cg)},
+    {"cg_x", "m", -2.0, 2.0, "assumed: 0 (CG above the patch centres: uniform pressure, the design rule)", P(cg_x)},
+    {"track_gauge", "m", 0.2, 5.0, "assumed: 1.1 m (B, between track centre lines)", P(track_gauge)},
+    {"track_width", "m", 0.02, 2.0, "assumed: 0.30 m", P(track_width)},
+    {"track_length", "m", 0.1, 6.0, "assumed: 1.4 m contact length (L/B = 1.27)", P(track_length)},
+    {"elements", "-", 2.0, NE_MAX, "assumed: 10 contact elements per track", P(elements)},
+    {"track_stiffness", "N/m", 1e3, 1e9, "assumed: 1.2 MN/m per rubber track (the tractor's)", P(track_stiffness)},
+    {"track_damping", "N s/m", 0.0, 1e8, "assumed: 12 kN s/m per track (the tractor's)", P(track_damping)},
+    {"sprocket_radius", "m", 0.02, 2.0, "assumed: 0.20 m (4.5 rad/s -> 0.9 m/s = 3.2 km/h)", P(sprocket_radius)},
+    {"rolling_resistance", "-", 0.0, 0.5, "assumed: f = 0.04, rubber track on hard ground ([W] range 0.03-0.05)", P(rolling_resistance)},
+    {"seat_x", "m", -3.0, 3.0, "assumed: 0 (operator above the chassis centre)", P(seat_x)},
+    {"seat_y", "m", -2.0, 2.0, "assumed: 0", P(seat_y)},
+};
+#undef P
+
+static const tm_param_def *crawler_param_table(size_t *count)
+{
+    *count = sizeof crawler_table / sizeof *crawler_table;
+    return crawler_table;
+}
+
+static void crawler_defaults(void *vp)
+{
+    crawler_params *p = vp;
+    memset(p, 0, sizeof *p);
+    p->mass = 2000.0;
+    p->Iz = 2000.0 * (2.0 * 2.0 + 1.4 * 1.4) / 12.0;
+    p->I_pitch = 2000.0 * (2.0 * 2.0 + 1.0) / 12.0;
+    p->I_roll = 2000.0 * (1.4 * 1.4 + 1.0) / 12.0;
+    p->h_cg = 0.5;
+    p->cg_x = 0.0;
+    p->track_gauge = 1.1;
+    p->track_width = 0.30;
+    p->track_length = 1.4;
+    p->elements = 10;
+    p->track_stiffness = 1.2e6;
+    p->track_damping = 1.2e4;
+    p->sprocket_radius = 0.20;
+    p->rolling_resistance = 0.04;
+    p->seat_x = 0.0;
+    p->seat_y = 0.0;
+}
+
+static tm_status crawler_prepare(void *vp, tm_error *err)
+{
+    crawler_params *p = vp;
+    if (fabs(p->cg_x) > 0.5 * p->track_length)
+        return tm_error_set(err, TM_EINVAL,
+                            "[vehicle] cg_x = %g m puts the CG outside the track contact length "
+                            "(L = %g m): valid range [-L/2, L/2]", p->cg_x, p->track_length);
+    if (p->track_width >= p->track_gauge)
+        return tm_error_set(err, TM_EINVAL,
+                            "[vehicle] track_width = %g m is not smaller than track_gauge = %g m: "
+                            "the tracks would overlap", p->track_width, p->track_gauge);
+    return TM_OK;
+}
+
+enum { S_X, S_Y, S_TH, S_VX, S_VY, S_W, S_Z, S_SP, S_SR, S_ZD, S_SPD, S_SRD, S_COUNT };
+
+static size_t crawler_state_size(const void *vp)
+{
+    (void)vp;
+    return S_COUNT;
+}
+
+/* ------------------------------------------------------------------ SPEC §3.3 relations */
+
+/* Kinematic turning radius of the chassis centre for inner/outer sprocket speed ratio k
+ * (no slip): R = (B/2)(1 + k)/(1 - k). SPEC §3.3 */
+static double kinematic_radius(double B, double k)
+{
+    return 0.5 * B * (1.0 + k) / (1.0 - k);
+}
+
+/* Friction coefficient of the steering resistance at turning radius R:
+ * mu = mu_max / (0.85 + 0.15 R/B). SPEC §3.3 ([C]) */
+static double steer_mu(double mu_max, double R, double B)
+{
+    return isfinite(R) ? mu_max / (0.85 + 0.15 * R / B) : 0.0;
+}
+
+/* Steering resistance moment of one track: M = G L mu / 8 (G the chassis weight, uniform
+ * pressure over the contact length L). SPEC §3.3 ([C]) */
+static double steer_moment_per_track(double G, double L, double mu)
+{
+    return G * L * mu / 8.0;
+}
+
+/* Drive force of the outer track: F2 = G f/2 + G L mu/(4 B). SPEC §3.3 ([C]) */
+static double outer_drive_force(double G, double f, double L, double mu, double B)
+{
+    return 0.5 * G * f + G * L * mu / (4.0 * B);
+}
+
+/* Shear displacement of a belt point x_e behind the end where it entered contact, slip
+ * velocity |s|, belt speed Vb: j = |s| x_e / max(|Vb|, v_min). SPEC §2 (j(x) = i x) */
+static double shear_displacement(double smag, double xe, double Vb)
+{
+    return smag * xe / fmax(fabs(Vb), V_MIN);
+}
+
+/* Longitudinal slip of a track: 1 - u / (r omega) (NaN when the belt stands still).
+ * SPEC §3.3 ([L] rho = (vt - v)/vt) */
+static double track_slip(double u, double Vb)
+{
+    return fabs(Vb) >= 1e-3 ? 1.0 - u / Vb : NAN;
+}
+
+/* Largest ground friction coefficient of the theory: rigid ground's mu; on soil the
+ * Mohr–Coulomb limit of a track carrying G/2 over b L, (c b L + (G/2) tan phi) / (G/2)
+ * ([C] eq. 4.4 at full shear displacement). */
+static double ground_mu_max(const crawler_params *p, const tm_env *env, double G)
+{
+    if (env->ground == &tm_ground_rigid_ops)
+        return ((const tm_rigid_ground *)env->ground_params)->mu;
+    const tm_soil *s = env->ground_params;
+    double W = 0.5 * G;
+    return (s->c * p->track_width * p->track_length + W * tan(s->phi)) / W;
+}
+
+/* ------------------------------------------------------------------ commands */
+
+/* Sprocket commands of the skid-steering manoeuvres (SPEC §3.3), d = +1 left (the left
+ * track inner) / -1 right, w the outer sprocket speed:
+ *   straight: both +w; pivot: inner -w, outer +w (0 <= R < B/2); unilateral: inner 0
+ *   (braked, R = B/2); differential: inner k w with B/2 <= R(k) <= 2B.
+ * The cubic STEP runs from step_start to step_end (default 1 s to 3 s, SPEC §3.3). */
+static tm_status crawler_command(const void *vp, const tm_maneuver *man, tm_command *cmd, tm_error *err)
+{
+    const crawler_params *p = vp;
+    double r = p->sprocket_radius, B = p->track_gauge;
+    double w = man->drive_omega > 0.0 ? man->drive_omega : man->speed / r;
+    int d = man->direction >= 0 ? 1 : -1;
+    double k;
+    switch (man->type) {
+    case TM_MANEUVER_STRAIGHT:
+        k = 1.0;
+        break;
+    case TM_MANEUVER_PIVOT:
+        k = -1.0;
+        break;
+    case TM_MANEUVER_UNILATERAL:
+        k = 0.0;
+        break;
+    case TM_MANEUVER_DIFFERENTIAL: {
+        k = man->speed_ratio;
+        double R = k < 1.0 ? kinematic_radius(B, k) : INFINITY;
+        if (!(R >= 0.5 * B * (1.0 - 1e-12) && R <= 2.0 * B * (1.0 + 1e-12)))
+            return tm_error_set(err, TM_EINVAL,
+                                "[maneuver] speed_ratio = %g gives the kinematic radius (B/2)(1+k)/(1-k) = %.3g m, "
+                                "outside [B/2, 2B] = [%.3g, %.3g] m of differential steering (SPEC §3.3): "
+                                "valid range of speed_ratio [0, 0.6] (use pivot for k < 0)",
+                                k, R, 0.5 * B, 2.0 * B);
+        break;
+    }
+    default:
+        return tm_error_set(err, TM_EINVAL,
+                            "[maneuver] type = %s is not a manoeuvre of the crawler: use straight, pivot, "
+                            "unilateral or differential", tm_maneuver_name(man->type));
+    }
+    double inner = k * w, outer = w;
+    if (man->type == TM_MANEUVER_STRAIGHT) {
+        cmd->omega_left = cmd->omega_right = w;
+    } else if (d > 0) {
+        cmd->omega_left = inner;
+        cmd->omega_right = outer;
+    } else {
+        cmd->omega_left = outer;
+        cmd->omega_right = inner;
+    }
+    cmd->shape = TM_SHAPE_STEP;
+    if (isfinite(man->step_start)) {
+        cmd->t_on = man->step_start;
+        cmd->t_full = man->step_end;
+    } else {
+        cmd->t_on = 1.0;
+        cmd->t_full = 3.0;
+    }
+    cmd->speed = r * w * (1.0 + k) / 2.0;
+    if (man->type == TM_MANEUVER_STRAIGHT) {
+        cmd->kin_radius = INFINITY;
+        cmd->kin_yaw_rate = 0.0;
+    } else {
+        cmd->kin_radius = kinematic_radius(B, k);
+        cmd->kin_yaw_rate = d * r * w * (1.0 - k) / B;
+    }
+    return TM_OK;
+}
+
+static void crawler_extent(const void *vp, double *front, double *rear, double *half_width)
+{
+    const crawler_params *p = vp;
+    /* idlers and sprockets stand about 0.3 m beyond the contact ends (assumed) */
+    *front = *rear = 0.5 * p->track_length + 0.3;
+    *half_width = 0.5 * (p->track_gauge + p->track_width) + 0.1;
+}
+
+/* ------------------------------------------------------------------ contact evaluation */
+
+typedef struct eval {
+    double N[2];          /* normal load per track (0 left, 1 right) [N] */
+    double Fu[2];         /* longitudinal shear force per track [N] */
+    double M_lat;         /* yaw moment of the lateral shear forces about A [N m] */
+    double M_lon;         /* yaw moment of the longitudinal forces about A [N m] */
+    double sinkage_sum;
+    int n_sink;
+} eval;
+
+/* Sprocket speeds at time t: the commanded speeds times the STEP level. */
+static void sprocket_speeds(const tm_env *env, double t, double *wl, double *wr)
+{
+    double lev = tm_command_level(&env->cmd, t, NULL);
+    *wl = lev * env->cmd.omega_left;
+    *wr = lev * env->cmd.omega_right;
+}
+
+/* Core of rhs and outputs: all forces, accelerations and derivatives. memory = 0: every
+ * element sees fresh soil (zmax = 0; the static set-down of the initial state). */
+static int crawler_eval(const crawler_params *p, const tm_env *env, double t, const double *y,
+                        double *ydot, eval *ev, int memory)
+{
+    for (int i = 0; i < S_COUNT; i++)
+        if (!isfinite(y[i]))
+            return 1;
+    eval local;
+    if (!ev)
+        ev = &local;
+    memset(ev, 0, sizeof *ev);
+    const double g = env->gravity, m = p->mass, dcg = p->cg_x;
+    double th = y[S_TH], w = y[S_W];
+    double ex = cos(th), ey = sin(th), nx = -ey, ny = ex;
+    double Ax = y[S_X], Ay = y[S_Y], vAx = y[S_VX], vAy = y[S_VY];
+    double zg = y[S_Z], sp = y[S_SP], sr = y[S_SR];
+    double zgd = y[S_ZD], spd = y[S_SPD], srd = y[S_SRD];
+    double r = p->sprocket_radius;
+    double ws[2];
+    sprocket_speeds(env, t, &ws[0], &ws[1]);
+    double cmdw[2] = {env->cmd.omega_left, env->cmd.omega_right};
+
+    int ne = (int)p->elements;
+    double L = p->track_length, le = L / ne;
+    tm_contact tc = {p->track_width * le, p->track_width, p->track_stiffness / ne, p->track_damping / ne};
+    double Fx = 0, Fy = 0, MA = 0;            /* planar: force, yaw moment about A */
+    double Nsum = 0, Mp = 0, Mr = 0, Fxi = 0, Feta = 0; /* ride */
+
+    for (int s = 0; s < 2; s++) {
+        double eta = s == 0 ? 0.5 * p->track_gauge : -0.5 * p->track_gauge;
+        double Vb = r * ws[s];
+        /* belt points enter contact at the front when the belt runs forward (the sign of
+         * the command, constant over a run), at the rear when it runs backward */
+        int fwd = cmdw[s] >= 0.0;
+        double zmax = 0.0;
+        for (int q = 0; q < ne; q++) {
+            int jj = fwd ? q : ne - 1 - q;          /* element index from the front */
+            double xi = 0.5 * L - (jj + 0.5) * le;  /* from A, forward */
+            double xe = (q + 0.5) * le;             /* from the entering end */
+            double Px = Ax + xi * ex + eta * nx, Py = Ay + xi * ey + eta * ny;
+            double vx = vAx - w * (Py - Ay), vy = vAy + w * (Px - Ax);
+            double gx, gy, h = tm_grid_sample_cubic(env->road, Px, Py, &gx, &gy);
+            double zc = zg + (xi - dcg) * sp + eta * sr;
+            double zcd = zgd + (xi - dcg) * spd + eta * srd;
+            double delta = h - zc, rate = gx * vx + gy * vy - zcd;
+            tm_normal nf;
+            env->ground->normal(env->ground_params, &tc, delta, rate, zmax, &nf);
+            if (memory && nf.sinkage > zmax)
+                zmax = nf.sinkage;
+            double N = nf.force;
+            double uu = vx * ex + vy * ey, ww = vx * nx + vy * ny;
+            double su = uu - Vb, sw = ww;
+            double smag = sqrt(su * su + sw * sw);
+            double jd = shear_displacement(smag, xe, Vb);
+            double cap = N > 0.0 ? env->ground->shear(env->ground_params, &tc, N, jd) : 0.0;
+            double den = sqrt(smag * smag + 1e-6);
+            double Fu = -cap * su / den, Fw = -cap * sw / den;
+            double Rc = (nf.resistance + p->rolling_resistance * N) * tanh(uu / V_MIN);
+            double Fl = Fu - Rc;
+            double fx = Fl * ex + Fw * nx - N * gx;
+            double fy = Fl * ey + Fw * ny - N * gy;
+            Fx += fx;
+            Fy += fy;
+            MA += (Px - Ax) * fy - (Py - Ay) * fx;
+            ev->M_lat += xi * Fw;
+            ev->M_lon -= eta * Fl;
+            Nsum += N;
+            Mp += N * (xi - dcg);
+            Mr += N * eta;
+            Fxi += fx * ex + fy * ey;
+            Feta += fx * nx + fy * ny;
+            ev->Fu[s] += Fu;
+            ev->N[s] += N;
+            if (N > 0.0) {
+                ev->sinkage_sum += nf.sinkage;
+                ev->n_sink++;
+            }
+        }
+    }
+
+    if (ydot) {
+        /* planar Newton–Euler about the CG, then the reference point's acceleration */
+        double Mc = MA - dcg * (ex * Fy - ey * Fx);
+        double alpha = Mc / p->Iz;
+        double acx = Fx / m, acy = Fy / m;
+        ydot[S_X] = vAx;
+        ydot[S_Y] = vAy;
+        ydot[S_TH] = w;
+        ydot[S_VX] = acx - dcg * (alpha * nx - w * w * ex);
+        ydot[S_VY] = acy - dcg * (alpha * ny - w * w * ey);
+        ydot[S_W] = alpha;
+        ydot[S_Z] = zgd;
+        ydot[S_SP] = spd;
+        ydot[S_SR] = srd;
+        ydot[S_ZD] = Nsum / m - g;
+        ydot[S_SPD] = (Mp + p->h_cg * Fxi) / p->I_pitch;
+        ydot[S_SRD] = (Mr + p->h_cg * Feta) / p->I_roll;
+    }
+    return 0;
+}
+
+static int crawler_rhs(const void *vp, const tm_env *env, double t, const double *y, double *ydot)
+{
+    return crawler_eval(vp, env, t, y, ydot, NULL, 1);
+}
+
+enum { X_OMEGA_L, X_OMEGA_R, X_STEER_M, X_STEER_M_TH, X_F_OUTER_TH, X_TURN_M, X_FU_L, X_FU_R, X_COUNT };
+static const char *const crawler_cols[X_COUNT] = {
+    "omega_left_radps", "omega_right_radps", "steer_moment_Nm", "steer_moment_theory_Nm",
+    "drive_force_outer_theory_N", "turning_moment_Nm", "drive_force_left_N", "drive_force_right_N"};
+
+static const char *const *crawler_columns(const void *vp, size_t *n)
+{
+    (void)vp;
+    *n = X_COUNT;
+    return crawler_cols;
+}
+
+static void crawler_outputs(const void *vp, const tm_env *env, double t, const double *y,
+                            const double *ydot, int full, tm_vehicle_out *o)
+{
+    (void)full; /* the sprocket torques need the forces: they are evaluated every sample */
+    const crawler_params *p = vp;
+    double th = y[S_TH], ex = cos(th), ey = sin(th);
+    double r = p->sprocket_radius, B = p->track_gauge, L = p->track_length;
+    o->x = y[S_X];
+    o->y = y[S_Y];
+    o->heading = th;
+    o->speed = y[S_VX] * ex + y[S_VY] * ey;
+    o->yaw_rate = y[S_W];
+    o->front_x = y[S_X] + 0.5 * L * ex;
+    o->front_y = y[S_Y] + 0.5 * L * ey;
+    o->rear_x = y[S_X] - 0.5 * L * ex;
+    o->rear_y = y[S_Y] - 0.5 * L * ey;
+    double ws[2];
+    sprocket_speeds(env, t, &ws[0], &ws[1]);
+    o->drive_left = r * ws[0];
+    o->drive_right = r * ws[1];
+    o->slip_left = track_slip(o->speed - y[S_W] * 0.5 * B, o->drive_left);
+    o->slip_right = track_slip(o->speed + y[S_W] * 0.5 * B, o->drive_right);
+    o->tread = B;
+    eval ev;
+    crawler_eval(p, env, t, y, NULL, &ev, 1);
+    o->torque_left = r * ev.Fu[0];
+    o->torque_right = r * ev.Fu[1];
+    double w = y[S_W];
+    o->steer_moment = w >= 0.0 ? -ev.M_lat : ev.M_lat;
+    o->load_left = ev.N[0];
+    o->load_right = ev.N[1];
+    o->sinkage_mean = ev.n_sink ? ev.sinkage_sum / ev.n_sink : 0.0;
+    o->seat_acc = ydot[S_ZD] + (p->seat_x - p->cg_x) * ydot[S_SPD] + p->seat_y * ydot[S_SRD];
+    o->heave = y[S_Z];
+    /* classical values at the current turning radius R = |u / omega| of the centre */
+    double G = p->mass * env->gravity;
+    double R = fabs(w) > 1e-6 ? fabs(o->speed / w) : INFINITY;
+    double mu = steer_mu(ground_mu_max(p, env, G), R, B);
+    o->extra[X_OMEGA_L] = ws[0];
+    o->extra[X_OMEGA_R] = ws[1];
+    o->extra[X_STEER_M] = o->steer_moment;
+    o->extra[X_STEER_M_TH] = 2.0 * steer_moment_per_track(G, L, mu);
+    o->extra[X_F_OUTER_TH] = outer_drive_force(G, p->rolling_resistance, L, mu, B);
+    o->extra[X_TURN_M] = w >= 0.0 ? ev.M_lon : -ev.M_lon;
+    o->extra[X_FU_L] = ev.Fu[0];
+    o->extra[X_FU_R] = ev.Fu[1];
+}
+
+/* Initial state: at rest at the start pose (the drive's STEP starts later), the ride
+ * frame in static equilibrium on the road (a plane fitted under the elements, then Newton
+ * iterations on z_g, s_p, s_r as in the tractor). The chassis has been set down, not
+ * driven: every element has loaded its own soil, so the equilibrium is found without the
+ * soil memory of the elements ahead (the residual is then smooth; with the memory it is
+ * only piecewise smooth and Newton cycles). From t = 0 the right-hand side applies the
+ * memory; the small difference settles before the drive starts (t_on = 1 s). */
+static tm_status crawler_initial_state(const void *vp, const tm_env *env, double *y, tm_error *err)
+{
+    const crawler_params *p = vp;
+    memset(y, 0, S_COUNT * sizeof *y);
+    double c = cos(env->heading0), s = sin(env->heading0);
+    y[S_X] = env->x0;
+    y[S_Y] = env->y0;
+    y[S_TH] = env->heading0;
+    int ne = (int)p->elements;
+    {
+        double S[3][3] = {{0}}, bs[3] = {0, 0, 0};
+        for (int k = 0; k < 2 * ne; k++) {
+            double xi = 0.5 * p->track_length - ((k % ne) + 0.5) * p->track_length / ne;
+            double eta = (k < ne ? 0.5 : -0.5) * p->track_gauge;
+            double px = env->x0 + xi * c - eta * s, py = env->y0 + xi * s + eta * c;
+            double h = tm_grid_sample(env->road, px, py);
+            double row[3] = {1.0, xi - p->cg_x, eta};
+            for (int a = 0; a < 3; a++) {
+                bs[a] += row[a] * h;
+                for (int b = 0; b < 3; b++)
+                    S[b][a] += row[a] * row[b];
+            }
+        }
+        realtype *cols[3] = {S[0], S[1], S[2]};
+        sunindextype piv[3];
+        if (SUNDlsMat_denseGETRF(cols, 3, 3, piv) != 0)
+            return tm_error_set(err, TM_EINTERNAL, "crawler: degenerate contact geometry");
+        SUNDlsMat_denseGETRS(cols, 3, piv, bs);
+        y[S_Z] = bs[0] - 0.005;
+        y[S_SP] = bs[1];
+        y[S_SR] = bs[2];
+    }
+    const int idx[3] = {S_Z, S_SP, S_SR}, acc[3] = {S_ZD, S_SPD, S_SRD};
+    const double t0 = 0.0; /* the runner starts at t = 0, before the STEP */
+    double f[S_COUNT], f2[S_COUNT];
+    /* residual norm: the three accelerations, the angular ones as accelerations at the
+     * contact ends (times L/2 and B/2) */
+    const double wt[3] = {1.0, 0.5 * p->track_length, 0.5 * p->track_gauge};
+    if (crawler_eval(p, env, t0, y, f, NULL, 0))
+        return tm_error_set(err, TM_ESOLVER, "crawler: invalid state while finding the static equilibrium");
+    double nrm = 0.0;
+    for (int q = 0; q < 3; q++)
+        nrm += wt[q] * fabs(f[acc[q]]);
+    for (int it = 0; it < 100 && nrm > 1e-9; it++) {
+        double r0[3] = {f[acc[0]], f[acc[1]], f[acc[2]]};
+        double J[3][3];
+        for (int k = 0; k < 3; k++) {
+            double hs = 1e-8, save = y[idx[k]];
+            y[idx[k]] = save + hs;
+            crawler_eval(p, env, t0, y, f2, NULL, 0);
+            y[idx[k]] = save;
+            for (int q = 0; q < 3; q++)
+                J[k][q] = (f2[acc[q]] - r0[q]) / hs; /* column-major: J[col][row] */
+        }
+        realtype *cols[3] = {J[0], J[1], J[2]};
+        sunindextype piv[3];
+        if (SUNDlsMat_denseGETRF(cols, 3, 3, piv) != 0) {
+            y[S_Z] -= 0.002; /* no restoring stiffness yet (contacts lost): lower the frame */
+            crawler_eval(p, env, t0, y, f, NULL, 0);
+            nrm = INFINITY;
+            continue;
+        }
+        double dx[3] = {-r0[0], -r0[1], -r0[2]};
+        SUNDlsMat_denseGETRS(cols, 3, piv, dx);
+        /* at most 5 mm / 0.005 (the soil law is stiff near zero sinkage), then halve the
+         * step until the residual falls: the soil memory makes the residual only
+         * piecewise smooth */
+        double save[3] = {y[idx[0]], y[idx[1]], y[idx[2]]};
+        double lam = 1.0, best = nrm;
+        for (int ls = 0; ls < 30; ls++, lam *= 0.5) {
+            for (int k = 0; k < 3; k++)
+                y[idx[k]] = save[k] + lam * fmax(-0.005, fmin(0.005, dx[k]));
+            crawler_eval(p, env, t0, y, f, NULL, 0);
+            double n2 = 0.0;
+            for (int q = 0; q < 3; q++)
+                n2 += wt[q] * fabs(f[acc[q]]);
+            if (n2 < best || !isfinite(best)) {
+                best = n2;
+                break;
+            }
+        }
+        if (!(best < nrm) && isfinite(nrm))
+            break; /* no further descent */
+        nrm = best;
+    }
+    if (nrm < 1e-6)
+        return TM_OK;
+    return tm_error_set(err, TM_ESOLVER, "crawler: no static equilibrium found at the start (x = %.2f m, y = %.2f m): "
+                        "residual %.3g m/s^2", env->x0, env->y0, nrm);
+}
+
+const tm_vehicle_ops tm_crawler_ops = {
+    "crawler",
+    sizeof(crawler_params),
+    crawler_defaults,
+    crawler_param_table,
+    crawler_prepare,
+    crawler_state_size,
+    crawler_initial_state,
+    crawler_rhs,
+    crawler_outputs,
+    crawler_command,
+    crawler_extent,
+    crawler_columns,
+    NULL, /* no text keys */
+    NULL,
+    TM_VF_SKID | TM_VF_RIDE,
+};
