@@ -911,6 +911,15 @@ size_t tm_trial_setup_metrics(const tm_trial_setup *s, int *ids, size_t max)
             continue;
         if (id == TM_M_PIVOT_TIME_360 && s->man.type != TM_MANEUVER_PIVOT)
             continue;
+        /* skid steering: the braked inner side of unilateral steering has no slip ratio
+         * (its drive stands still, side_slip() is NaN); in pivot steering the reference
+         * point (the chassis centre) barely moves, so half-turn extrema of its wandering
+         * exist only by chance — both stay in the trial's result, not in every trial's list */
+        if ((f & TM_VF_SKID) && s->man.type == TM_MANEUVER_UNILATERAL && id == TM_M_SLIP_INNER)
+            continue;
+        if ((f & TM_VF_SKID) && s->man.type == TM_MANEUVER_PIVOT &&
+            (id == TM_M_RADIUS_MEAN || id == TM_M_DRIFT_MEAN))
+            continue;
         if (id >= TM_M_PRESSURE_LEFT && id <= TM_M_PRESSURE_OUTER && !(f & TM_VF_HYDRO))
             continue;
         if (id >= TM_M_SLIP_ANGLE_MAX && id <= TM_M_SW_TORQUE_MAX && !(f & TM_VF_FRONT_STEER))
