@@ -472,8 +472,8 @@ static void test_bad_speed_ratio(void **state)
             fail_msg("terramc %s: exit %d, stderr '%s' (expected 2 naming speed_ratio)", cmds[k], rc, err ? err : "");
         free(err);
         char out[600];
-        snprintf(out, sizeof out, "%s/o%d/metrics.json", dir, k);
-        assert_false(tu_exists(out));
+        snprintf(out, sizeof out, "%s/o%d", dir, k);
+        assert_false(tu_exists(out)); /* bad input: nothing written */
     }
     tu_cli_close(dir);
 }
