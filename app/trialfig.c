@@ -499,7 +499,8 @@ static tm_status trial_relative(const char *dir, const traj *tr, double radius, 
         TRY(tm_fig_line(fig, lx, ly, 2, &ds, k == 0 ? "peak to trough" : NULL, err));
         char lab[64];
         snprintf(lab, sizeof lab, "R_{%zu} = %.3f m", k + 1, r);
-        TRY(tm_fig_text(fig, tm, ylo - 0.05 * span, lab, TM_ANCHOR_N, (tm_rgb){0, 0, 0}, 1.0, 0, err));
+        /* staggered in two rows so that neighbouring labels of short half turns do not overlap */
+        TRY(tm_fig_text(fig, tm, ylo - (k % 2 ? 0.12 : 0.04) * span, lab, TM_ANCHOR_N, (tm_rgb){0, 0, 0}, 1.0, 0, err));
     }
     TRY(save(fig, dir, "relative_position.png", written, err));
 out:
