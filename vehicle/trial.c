@@ -911,6 +911,9 @@ size_t tm_trial_setup_metrics(const tm_trial_setup *s, int *ids, size_t max)
             continue;
         if (id == TM_M_PIVOT_TIME_360 && s->man.type != TM_MANEUVER_PIVOT)
             continue;
+        /* unilateral: the inner side is held still, its slip ratio (SPEC §3.3) is undefined */
+        if (id == TM_M_SLIP_INNER && s->man.type == TM_MANEUVER_UNILATERAL && (f & TM_VF_SKID))
+            continue;
         if (id >= TM_M_PRESSURE_LEFT && id <= TM_M_PRESSURE_OUTER && !(f & TM_VF_HYDRO))
             continue;
         if (id >= TM_M_SLIP_ANGLE_MAX && id <= TM_M_SW_TORQUE_MAX && !(f & TM_VF_FRONT_STEER))
