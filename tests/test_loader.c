@@ -223,7 +223,7 @@ static void test_unilateral_sliding_radius(void **state)
 /* ------------------------------------------------------------------ published pressures */
 
 /* [L]/[U]: steady side pressures of 10-20 MPa in unilateral and pivot steering. The model
- * lands at 18-20.5 MPa (docs/vehicles_loader.md): the band allows 5 % over 20 MPa for the
+ * lands at 18-20.5 MPa (docs/vehicles.md §10): the band allows 5 % over 20 MPa for the
  * assumed motor efficiency. */
 static void test_published_pressure_band(void **state)
 {

@@ -45,7 +45,7 @@
  *   drive force F2 = G f/2 + G L mu / (4 B).
  *
  * Parameters: [C] does not publish its chassis' mass and dimensions; every value of the
- * param table is assumed with its reasoning (docs/vehicles_crawler.md,
+ * param table is assumed with its reasoning (docs/vehicles.md §11,
  * examples/vehicles/crawler.ini).
  */
 #include "terramc/vehicle.h"

@@ -44,7 +44,7 @@
  * Hydraulics (SPEC §3.2): side pressure dp = 2 pi (T_front + T_rear) / (2 Vm eta_m); the
  *   pump flow bounds the wheel speed: omega_max = 2 pi V_p n_e eta_v / (2 Vm).
  *
- * Parameters: examples/vehicles/loader.ini and docs/vehicles_loader.md mark each value
+ * Parameters: examples/vehicles/loader.ini and docs/vehicles.md §10 mark each value
  * published ([L], [U]) / derived / assumed. [L]'s geometry is the default.
  */
 #include "terramc/vehicle.h"

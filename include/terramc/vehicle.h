@@ -199,9 +199,12 @@ typedef struct tm_vehicle_out {
     double drive_left, drive_right; /**< rim / belt speed r omega of each side [m/s] */
     double tread;                /**< distance between the left and right contact centre
                                       lines [m] */
-    double steer_moment;         /**< steering resistance moment: yaw moment of the ground
-                                      forces about the reference point, sign so that it is
-                                      positive when it opposes the yaw rate [N m] */
+    double steer_moment;         /**< steering resistance moment: yaw moment of the ground's
+                                      lateral (resisting) forces about the reference point,
+                                      positive when it opposes the yaw rate [N m] (the
+                                      moment of all ground forces is I_z dr/dt, ~0 when
+                                      turning steadily; the drive forces' turning moment
+                                      balances this one) */
     double pressure_left, pressure_right; /**< hydrostatic side pressure dp [Pa] */
     /* front steering system (Ackermann vehicle) */
     double lat_acc;              /**< lateral acceleration of the reference point [m/s^2] */
