@@ -7,6 +7,7 @@
 
 static const tm_vehicle_ops *const MODELS[] = {
     &tm_tractor_ops,
+    &tm_ackermann_ops,
 };
 
 const tm_vehicle_ops *tm_vehicle_find(const char *name)
@@ -19,5 +20,5 @@ const tm_vehicle_ops *tm_vehicle_find(const char *name)
 
 const char *tm_vehicle_names(void)
 {
-    return "tractor";
+    return "tractor, ackermann";
 }
