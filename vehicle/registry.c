@@ -9,6 +9,7 @@ static const tm_vehicle_ops *const MODELS[] = {
     &tm_tractor_ops,
     &tm_loader_ops,
     &tm_crawler_ops,
+    &tm_ackermann_ops,
 };
 
 const tm_vehicle_ops *tm_vehicle_find(const char *name)
@@ -21,5 +22,5 @@ const tm_vehicle_ops *tm_vehicle_find(const char *name)
 
 const char *tm_vehicle_names(void)
 {
-    return "tractor, loader, crawler";
+    return "tractor, loader, crawler, ackermann";
 }
