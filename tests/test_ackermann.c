@@ -449,6 +449,13 @@ static void test_cli_bad_input(void **state)
     assert_non_null(err);
     assert_non_null(strstr(err, "not a manoeuvre of the ackermann model"));
     free(err);
+    /* soft soil is refused at set-up (the MF tyres are road tyres) */
+    snprintf(args, sizeof args, "trial %s --out %s/o --set ground.model=soft", RAMP_INI, dir);
+    assert_int_equal(tu_cli_run(bin, dir, args), 2);
+    err = tu_slurp_in(dir, "err.txt");
+    assert_non_null(err);
+    assert_non_null(strstr(err, "model = rigid"));
+    free(err);
     /* out-of-range parameter and a linkage that does not close */
     snprintf(args, sizeof args, "trial %s --out %s/o --set vehicle.a_cg=3", RAMP_INI, dir);
     assert_int_equal(tu_cli_run(bin, dir, args), 2);

@@ -2,7 +2,7 @@
  * ackermann.c — a four-wheel vehicle with rack-and-tie-rod (Ackermann) front steering and
  * Magic Formula 5.2 tyres (SPEC §3.4, [S], [P]), a tm_vehicle_ops model named "ackermann".
  *
- * What it models (docs/vehicles_ackermann.md has the equations, signs and parameters):
+ * What it models (docs/vehicles.md §12 has the equations, signs and parameters):
  *  - planar motion of the whole vehicle (mass m = m_s + 4 m_u) in the world frame: the
  *    reference point is the CG (plan view); Newton-Euler with the tyre forces and aligning
  *    torques, aerodynamic drag, road-gradient components of the normal forces;
@@ -771,6 +771,11 @@ static tm_status read_tyre(const tm_config *cfg, const char *key, tm_mf_params *
 static tm_status ack_configure(void *vp, const tm_config *cfg, tm_error *err)
 {
     ack_params *p = vp;
+    /* refused at set-up (exit 2), not when the first trial starts */
+    const char *gwhere = NULL, *gm = tm_config_get(cfg, "ground", "model", &gwhere);
+    if (gm && strcmp(gm, "rigid") != 0)
+        return tm_error_set(err, TM_EINVAL, "%s: [ground] model = %s: the ackermann model's MF 5.2 tyres are a road-tyre "
+                                            "model: use [ground] model = rigid", gwhere, gm);
     tm_status st = read_tyre(cfg, "tyre_file", &p->tyre_front, p->tyre_name[0], sizeof p->tyre_name[0], err);
     if (st != TM_OK) {
         if (!tm_config_get(cfg, "vehicle", "tyre_file", NULL))
