@@ -52,6 +52,8 @@
 
 #include <sundials/sundials_dense.h>
 
+#include "vehicle_internal.h"
+
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
@@ -615,6 +617,17 @@ static void ack_extent(const void *vp, double *front, double *rear, double *half
     *half_width = 0.5 * fmax(p->front_track, p->rear_track) + 0.3;
 }
 
+typedef struct ack_eq_ctx {
+    const ack_params *p;
+    const tm_env *env;
+} ack_eq_ctx;
+
+static int ack_eq_eval(void *vc, const double *y, double *ydot)
+{
+    const ack_eq_ctx *c = vc;
+    return ack_eval(c->p, c->env, 0.0, y, ydot, NULL);
+}
+
 /* Initial state: rolling straight at the commanded speed along heading0, the speed
  * integral at the value whose drive force balances rolling resistance and drag, and the
  * sprung and unsprung masses in static equilibrium on the road under the start pose
@@ -642,7 +655,8 @@ static tm_status ack_initial_state(const void *vp, const tm_env *env, double *y,
     y[S_OM] = y[S_OM + 1] = v * (1.0 + kappa0) / p->r_rear;
     /* first guess: each wheel on the road with its static tyre deflection, the body plane
      * through the wheels (least squares, 4 points, 3 unknowns) */
-    double S[3][3] = {{0}}, bs[3] = {0, 0, 0};
+    vi_plane pl;
+    vi_plane_init(&pl);
     for (int i = 0; i < NW; i++) {
         double xi, eta;
         wheel_pos(p, i, &xi, &eta);
@@ -651,67 +665,28 @@ static tm_status ack_initial_state(const void *vp, const tm_env *env, double *y,
         double h = tm_grid_sample_cubic(env->road, px, py, NULL, NULL);
         double N = corner_preload(p, i, g) + p->m_unsprung * g;
         y[S_ZW + i] = h - N / tp->vertical_stiffness;
-        double row[3] = {1.0, xi, eta};
-        for (int a = 0; a < 3; a++) {
-            bs[a] += row[a] * y[S_ZW + i];
-            for (int b = 0; b < 3; b++)
-                S[b][a] += row[a] * row[b];
-        }
+        vi_plane_add(&pl, xi, eta, y[S_ZW + i]);
     }
-    {
-        realtype *cols[3] = {S[0], S[1], S[2]};
-        sunindextype piv[3];
-        if (SUNDlsMat_denseGETRF(cols, 3, 3, piv) != 0)
-            return tm_error_set(err, TM_EINTERNAL, "ackermann: singular wheel layout");
-        SUNDlsMat_denseGETRS(cols, 3, piv, bs);
-        y[S_Z] = bs[0];
-        y[S_SP] = bs[1];
-        y[S_SR] = bs[2];
-    }
-    enum { NU = 7 };
-    const int idx[NU] = {S_Z, S_SP, S_SR, S_ZW, S_ZW + 1, S_ZW + 2, S_ZW + 3};
-    const int acc[NU] = {S_ZD, S_SPD, S_SRD, S_ZWD, S_ZWD + 1, S_ZWD + 2, S_ZWD + 3};
-    double f[S_COUNT], f2[S_COUNT];
-    for (int it = 0; it < 50; it++) {
-        if (ack_eval(p, env, 0.0, y, f, NULL))
-            return tm_error_set(err, TM_ESOLVER, "ackermann: invalid state while finding the static equilibrium");
-        double r0[NU], nrm = 0.0;
-        for (int k = 0; k < NU; k++) {
-            r0[k] = f[acc[k]];
-            nrm += fabs(r0[k]);
-        }
-        if (nrm < 1e-9)
-            return TM_OK;
-        double J[NU][NU];
-        for (int k = 0; k < NU; k++) {
-            double hstep = 1e-7, save = y[idx[k]];
-            y[idx[k]] = save + hstep;
-            if (ack_eval(p, env, 0.0, y, f2, NULL))
-                return tm_error_set(err, TM_ESOLVER, "ackermann: invalid state while finding the static equilibrium");
-            y[idx[k]] = save;
-            for (int rr = 0; rr < NU; rr++)
-                J[k][rr] = (f2[acc[rr]] - r0[rr]) / hstep; /* column-major */
-        }
-        realtype *cols[NU];
-        for (int k = 0; k < NU; k++)
-            cols[k] = J[k];
-        sunindextype piv[NU];
-        if (SUNDlsMat_denseGETRF(cols, NU, NU, piv) != 0) {
-            /* a wheel off the ground: lower everything and try again */
-            for (int k = 3; k < NU; k++)
-                y[idx[k]] -= 0.005;
-            y[S_Z] -= 0.005;
-            continue;
-        }
-        double dx[NU];
-        for (int k = 0; k < NU; k++)
-            dx[k] = -r0[k];
-        SUNDlsMat_denseGETRS(cols, NU, piv, dx);
-        for (int k = 0; k < NU; k++)
-            y[idx[k]] += fmax(-0.01, fmin(0.01, dx[k]));
-    }
-    return tm_error_set(err, TM_ESOLVER, "ackermann: no static equilibrium found at the start (x = %.2f m, y = %.2f m)",
-                        env->x0, env->y0);
+    double abc[3];
+    if (vi_plane_solve(&pl, abc) != 0)
+        return tm_error_set(err, TM_EINTERNAL, "ackermann: singular wheel layout");
+    y[S_Z] = abc[0];
+    y[S_SP] = abc[1];
+    y[S_SR] = abc[2];
+    /* Newton on the body's heave, pitch, roll and the four wheel heights; a wheel off the
+     * ground (singular Jacobian): lower everything and try again */
+    static const int idx[7] = {S_Z, S_SP, S_SR, S_ZW, S_ZW + 1, S_ZW + 2, S_ZW + 3};
+    static const int acc[7] = {S_ZD, S_SPD, S_SRD, S_ZWD, S_ZWD + 1, S_ZWD + 2, S_ZWD + 3};
+    static const int lower[5] = {S_Z, S_ZW, S_ZW + 1, S_ZW + 2, S_ZW + 3};
+    const vi_equilibrium q = {7, idx, acc, NULL, 1e-7, 0.01, 50, 1e-9, 0.0, 0, 5, lower, 0.005};
+    ack_eq_ctx ctx = {p, env};
+    int rc = vi_equilibrium_solve(&q, ack_eq_eval, &ctx, y, S_COUNT, NULL);
+    if (rc == 1)
+        return tm_error_set(err, TM_ESOLVER, "ackermann: invalid state while finding the static equilibrium");
+    if (rc != 0)
+        return tm_error_set(err, TM_ESOLVER, "ackermann: no static equilibrium found at the start (x = %.2f m, y = %.2f m)",
+                            env->x0, env->y0);
+    return TM_OK;
 }
 
 /* ------------------------------------------------------------------ tyre files */

@@ -56,6 +56,8 @@
 
 #include <sundials/sundials_dense.h>
 
+#include "vehicle_internal.h"
+
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
@@ -472,6 +474,18 @@ static void crawler_outputs(const void *vp, const tm_env *env, double t, const d
     o->extra[X_FU_R] = ev.Fu[1];
 }
 
+typedef struct crawler_eq_ctx {
+    const crawler_params *p;
+    const tm_env *env;
+} crawler_eq_ctx;
+
+/* The runner starts at t = 0, before the STEP; no soil memory (see below). */
+static int crawler_eq_eval(void *vc, const double *y, double *ydot)
+{
+    const crawler_eq_ctx *c = vc;
+    return crawler_eval(c->p, c->env, 0.0, y, ydot, NULL, 0);
+}
+
 /* Initial state: at rest at the start pose (the drive's STEP starts later), the ride
  * frame in static equilibrium on the road (a plane fitted under the elements, then Newton
  * iterations on z_g, s_p, s_r as in the tractor). The chassis has been set down, not
@@ -489,85 +503,37 @@ static tm_status crawler_initial_state(const void *vp, const tm_env *env, double
     y[S_TH] = env->heading0;
     int ne = (int)p->elements;
     {
-        double S[3][3] = {{0}}, bs[3] = {0, 0, 0};
+        vi_plane pl;
+        vi_plane_init(&pl);
         for (int k = 0; k < 2 * ne; k++) {
             double xi = 0.5 * p->track_length - ((k % ne) + 0.5) * p->track_length / ne;
             double eta = (k < ne ? 0.5 : -0.5) * p->track_gauge;
             double px = env->x0 + xi * c - eta * s, py = env->y0 + xi * s + eta * c;
-            double h = tm_grid_sample(env->road, px, py);
-            double row[3] = {1.0, xi - p->cg_x, eta};
-            for (int a = 0; a < 3; a++) {
-                bs[a] += row[a] * h;
-                for (int b = 0; b < 3; b++)
-                    S[b][a] += row[a] * row[b];
-            }
+            vi_plane_add(&pl, xi - p->cg_x, eta, tm_grid_sample(env->road, px, py));
         }
-        realtype *cols[3] = {S[0], S[1], S[2]};
-        sunindextype piv[3];
-        if (SUNDlsMat_denseGETRF(cols, 3, 3, piv) != 0)
+        double abc[3];
+        if (vi_plane_solve(&pl, abc) != 0)
             return tm_error_set(err, TM_EINTERNAL, "crawler: degenerate contact geometry");
-        SUNDlsMat_denseGETRS(cols, 3, piv, bs);
-        y[S_Z] = bs[0] - 0.005;
-        y[S_SP] = bs[1];
-        y[S_SR] = bs[2];
+        y[S_Z] = abc[0] - 0.005;
+        y[S_SP] = abc[1];
+        y[S_SR] = abc[2];
     }
-    const int idx[3] = {S_Z, S_SP, S_SR}, acc[3] = {S_ZD, S_SPD, S_SRD};
-    const double t0 = 0.0; /* the runner starts at t = 0, before the STEP */
-    double f[S_COUNT], f2[S_COUNT];
-    /* residual norm: the three accelerations, the angular ones as accelerations at the
-     * contact ends (times L/2 and B/2) */
+    static const int idx[3] = {S_Z, S_SP, S_SR}, acc[3] = {S_ZD, S_SPD, S_SRD}, lower[1] = {S_Z};
+    /* residual: the three accelerations, the angular ones as accelerations at the contact
+     * ends (times L/2 and B/2); steps of at most 5 mm / 0.005 (the soil law is stiff near
+     * zero sinkage), halved until the residual falls (the soil memory makes it only
+     * piecewise smooth) */
     const double wt[3] = {1.0, 0.5 * p->track_length, 0.5 * p->track_gauge};
-    if (crawler_eval(p, env, t0, y, f, NULL, 0))
-        return tm_error_set(err, TM_ESOLVER, "crawler: invalid state while finding the static equilibrium");
+    const vi_equilibrium q = {3, idx, acc, wt, 1e-8, 0.005, 100, 1e-9, 1e-6, 1, 1, lower, 0.002};
+    crawler_eq_ctx ctx = {p, env};
     double nrm = 0.0;
-    for (int q = 0; q < 3; q++)
-        nrm += wt[q] * fabs(f[acc[q]]);
-    for (int it = 0; it < 100 && nrm > 1e-9; it++) {
-        double r0[3] = {f[acc[0]], f[acc[1]], f[acc[2]]};
-        double J[3][3];
-        for (int k = 0; k < 3; k++) {
-            double hs = 1e-8, save = y[idx[k]];
-            y[idx[k]] = save + hs;
-            crawler_eval(p, env, t0, y, f2, NULL, 0);
-            y[idx[k]] = save;
-            for (int q = 0; q < 3; q++)
-                J[k][q] = (f2[acc[q]] - r0[q]) / hs; /* column-major: J[col][row] */
-        }
-        realtype *cols[3] = {J[0], J[1], J[2]};
-        sunindextype piv[3];
-        if (SUNDlsMat_denseGETRF(cols, 3, 3, piv) != 0) {
-            y[S_Z] -= 0.002; /* no restoring stiffness yet (contacts lost): lower the frame */
-            crawler_eval(p, env, t0, y, f, NULL, 0);
-            nrm = INFINITY;
-            continue;
-        }
-        double dx[3] = {-r0[0], -r0[1], -r0[2]};
-        SUNDlsMat_denseGETRS(cols, 3, piv, dx);
-        /* at most 5 mm / 0.005 (the soil law is stiff near zero sinkage), then halve the
-         * step until the residual falls: the soil memory makes the residual only
-         * piecewise smooth */
-        double save[3] = {y[idx[0]], y[idx[1]], y[idx[2]]};
-        double lam = 1.0, best = nrm;
-        for (int ls = 0; ls < 30; ls++, lam *= 0.5) {
-            for (int k = 0; k < 3; k++)
-                y[idx[k]] = save[k] + lam * fmax(-0.005, fmin(0.005, dx[k]));
-            crawler_eval(p, env, t0, y, f, NULL, 0);
-            double n2 = 0.0;
-            for (int q = 0; q < 3; q++)
-                n2 += wt[q] * fabs(f[acc[q]]);
-            if (n2 < best || !isfinite(best)) {
-                best = n2;
-                break;
-            }
-        }
-        if (!(best < nrm) && isfinite(nrm))
-            break; /* no further descent */
-        nrm = best;
-    }
-    if (nrm < 1e-6)
-        return TM_OK;
-    return tm_error_set(err, TM_ESOLVER, "crawler: no static equilibrium found at the start (x = %.2f m, y = %.2f m): "
-                        "residual %.3g m/s^2", env->x0, env->y0, nrm);
+    int rc = vi_equilibrium_solve(&q, crawler_eq_eval, &ctx, y, S_COUNT, &nrm);
+    if (rc == 1)
+        return tm_error_set(err, TM_ESOLVER, "crawler: invalid state while finding the static equilibrium");
+    if (rc != 0)
+        return tm_error_set(err, TM_ESOLVER, "crawler: no static equilibrium found at the start (x = %.2f m, y = %.2f m): "
+                            "residual %.3g m/s^2", env->x0, env->y0, nrm);
+    return TM_OK;
 }
 
 const tm_vehicle_ops tm_crawler_ops = {

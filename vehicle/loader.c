@@ -55,6 +55,8 @@
 
 #include <sundials/sundials_dense.h>
 
+#include "vehicle_internal.h"
+
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
@@ -553,6 +555,17 @@ static void loader_outputs(const void *vp, const tm_env *env, double t, const do
     o->extra[11] = o->pressure_right;
 }
 
+typedef struct loader_eq_ctx {
+    const loader_params *p;
+    const tm_env *env;
+} loader_eq_ctx;
+
+static int loader_eq_eval(void *vc, const double *y, double *ydot)
+{
+    const loader_eq_ctx *c = vc;
+    return loader_eval(c->p, c->env, 0.0, y, ydot, NULL);
+}
+
 /* Initial state: at rest (the drive's STEP starts at t_on) at the start pose, the ride
  * states in static equilibrium on the road under the tyres: first guess the least-squares
  * plane through the road heights under the four tyres, then Newton iterations on
@@ -566,58 +579,31 @@ static tm_status loader_initial_state(const void *vp, const tm_env *env, double 
     y[S_Y] = env->y0;
     y[S_TH] = env->heading0;
     {
-        double S[3][3] = {{0}}, bsum[3] = {0, 0, 0};
+        vi_plane pl;
+        vi_plane_init(&pl);
         for (int i = 0; i < 4; i++) {
             double xi, eta;
             wheel_pos(p, i, &xi, &eta);
             double px = env->x0 + xi * c - eta * s, py = env->y0 + xi * s + eta * c;
-            double h = tm_grid_sample_cubic(env->road, px, py, NULL, NULL);
-            double row[3] = {1.0, xi - p->cg_x, eta};
-            for (int a = 0; a < 3; a++) {
-                bsum[a] += row[a] * h;
-                for (int b = 0; b < 3; b++)
-                    S[b][a] += row[a] * row[b];
-            }
+            vi_plane_add(&pl, xi - p->cg_x, eta, tm_grid_sample_cubic(env->road, px, py, NULL, NULL));
         }
-        realtype *cols[3] = {S[0], S[1], S[2]};
-        sunindextype piv[3];
-        if (SUNDlsMat_denseGETRF(cols, 3, 3, piv) != 0)
+        double abc[3];
+        if (vi_plane_solve(&pl, abc) != 0)
             return tm_error_set(err, TM_EINTERNAL, "loader: singular wheel layout");
-        SUNDlsMat_denseGETRS(cols, 3, piv, bsum);
-        y[S_Z] = bsum[0] - 0.25 * p->mass * env->gravity / p->tyre_stiffness;
-        y[S_SP] = bsum[1];
-        y[S_SR] = bsum[2];
+        y[S_Z] = abc[0] - 0.25 * p->mass * env->gravity / p->tyre_stiffness;
+        y[S_SP] = abc[1];
+        y[S_SR] = abc[2];
     }
-    const int idx[3] = {S_Z, S_SP, S_SR}, acc[3] = {S_ZD, S_SPD, S_SRD};
-    double f[S_COUNT], f2[S_COUNT];
-    for (int it = 0; it < 80; it++) {
-        if (loader_eval(p, env, 0.0, y, f, NULL))
-            return tm_error_set(err, TM_ESOLVER, "loader: invalid state while finding the static equilibrium");
-        double r0[3] = {f[acc[0]], f[acc[1]], f[acc[2]]};
-        if (fabs(r0[0]) + fabs(r0[1]) + fabs(r0[2]) < 1e-9)
-            return TM_OK;
-        double J[3][3];
-        for (int k = 0; k < 3; k++) {
-            double hstep = 1e-7, save = y[idx[k]];
-            y[idx[k]] = save + hstep;
-            loader_eval(p, env, 0.0, y, f2, NULL);
-            y[idx[k]] = save;
-            for (int rr = 0; rr < 3; rr++)
-                J[k][rr] = (f2[acc[rr]] - r0[rr]) / hstep; /* column-major */
-        }
-        realtype *cols[3] = {J[0], J[1], J[2]};
-        sunindextype piv[3];
-        if (SUNDlsMat_denseGETRF(cols, 3, 3, piv) != 0) {
-            y[S_Z] -= 0.005; /* contacts lost: lower the body and try again */
-            continue;
-        }
-        double dx[3] = {-r0[0], -r0[1], -r0[2]};
-        SUNDlsMat_denseGETRS(cols, 3, piv, dx);
-        for (int k = 0; k < 3; k++)
-            y[idx[k]] += fmax(-0.01, fmin(0.01, dx[k]));
-    }
-    return tm_error_set(err, TM_ESOLVER, "loader: no static equilibrium found at the start (x = %.2f m, y = %.2f m)",
-                        env->x0, env->y0);
+    static const int idx[3] = {S_Z, S_SP, S_SR}, acc[3] = {S_ZD, S_SPD, S_SRD}, lower[1] = {S_Z};
+    const vi_equilibrium q = {3, idx, acc, NULL, 1e-7, 0.01, 80, 1e-9, 0.0, 0, 1, lower, 0.005};
+    loader_eq_ctx ctx = {p, env};
+    int rc = vi_equilibrium_solve(&q, loader_eq_eval, &ctx, y, S_COUNT, NULL);
+    if (rc == 1)
+        return tm_error_set(err, TM_ESOLVER, "loader: invalid state while finding the static equilibrium");
+    if (rc != 0)
+        return tm_error_set(err, TM_ESOLVER, "loader: no static equilibrium found at the start (x = %.2f m, y = %.2f m)",
+                            env->x0, env->y0);
+    return TM_OK;
 }
 
 const tm_vehicle_ops tm_loader_ops = {

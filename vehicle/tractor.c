@@ -58,6 +58,8 @@
 
 #include <sundials/sundials_dense.h>
 
+#include "vehicle_internal.h"
+
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
@@ -615,6 +617,17 @@ static void tractor_outputs(const void *vp, const tm_env *env, double t, const d
     }
 }
 
+typedef struct tractor_eq_ctx {
+    const tractor_params *p;
+    const tm_env *env;
+} tractor_eq_ctx;
+
+static int tractor_eq_eval(void *vc, const double *y, double *ydot)
+{
+    const tractor_eq_ctx *c = vc;
+    return tractor_eval(c->p, c->env, 0.0, y, ydot, NULL);
+}
+
 /* Initial state: moving at the commanded speed along the start heading, sprockets at the
  * matching speed, servos at rest, the ride frame in static equilibrium on the road under
  * the start pose (Newton iterations on z_g, s_p, s_r with the velocities frozen). */
@@ -640,7 +653,8 @@ static tm_status tractor_initial_state(const void *vp, const tm_env *env, double
         double M = p->m_rear + p->m_front, phi = y[S_PHI];
         double xi_g = (p->m_rear * p->d1 + p->m_front * (p->L1 + p->a_front * cos(phi))) / M;
         double eta_g = (p->m_front * p->a_front * sin(phi)) / M + p->cg_lateral_offset;
-        double S[3][3] = {{0}}, bsum[3] = {0, 0, 0};
+        vi_plane pl;
+        vi_plane_init(&pl);
         int ne = (int)p->elements;
         for (int k = 0; k < 2 * ne + 2; k++) {
             double xi, eta;
@@ -653,66 +667,24 @@ static tm_status tractor_initial_state(const void *vp, const tm_env *env, double
                 eta = p->L2 * sin(phi) + side * p->front_track * cos(phi);
             }
             double px = env->x0 + xi * c - eta * s, py = env->y0 + xi * s + eta * c;
-            double h = tm_grid_sample(env->road, px, py);
-            double row[3] = {1.0, xi - xi_g, eta - eta_g};
-            for (int a = 0; a < 3; a++) {
-                bsum[a] += row[a] * h;
-                for (int b = 0; b < 3; b++)
-                    S[b][a] += row[a] * row[b];
-            }
+            vi_plane_add(&pl, xi - xi_g, eta - eta_g, tm_grid_sample(env->road, px, py));
         }
-        realtype *cols[3] = {S[0], S[1], S[2]};
-        sunindextype piv[3];
-        if (SUNDlsMat_denseGETRF(cols, 3, 3, piv) == 0) {
-            SUNDlsMat_denseGETRS(cols, 3, piv, bsum);
-            y[S_Z] = bsum[0] - 0.01;
-            y[S_SP] = bsum[1];
-            y[S_SR] = bsum[2];
+        double abc[3];
+        if (vi_plane_solve(&pl, abc) == 0) {
+            y[S_Z] = abc[0] - 0.01;
+            y[S_SP] = abc[1];
+            y[S_SR] = abc[2];
         } else {
             y[S_Z] = tm_grid_sample(env->road, env->x0, env->y0) - 0.01;
         }
     }
-    const tm_env *e0 = env;
-    double f[S_COUNT];
-    const int idx[3] = {S_Z, S_SP, S_SR}, acc[3] = {S_ZD, S_SPD, S_SRD};
-    for (int it = 0; it < 60; it++) {
-        if (tractor_eval(p, e0, 0.0, y, f, NULL))
-            return tm_error_set(err, TM_ESOLVER, "tractor: invalid state while finding the static equilibrium");
-        double r0[3] = {f[acc[0]], f[acc[1]], f[acc[2]]};
-        double nrm = fabs(r0[0]) + fabs(r0[1]) + fabs(r0[2]);
-        if (nrm < 1e-9)
-            break;
-        double J[3][3];
-        for (int k = 0; k < 3; k++) {
-            double hstep = 1e-7;
-            double save = y[idx[k]];
-            y[idx[k]] = save + hstep;
-            double f2[S_COUNT];
-            tractor_eval(p, e0, 0.0, y, f2, NULL);
-            y[idx[k]] = save;
-            for (int r = 0; r < 3; r++)
-                J[k][r] = (f2[acc[r]] - r0[r]) / hstep; /* column-major: J[col][row] */
-        }
-        realtype *cols[3] = {J[0], J[1], J[2]};
-        sunindextype piv[3];
-        if (SUNDlsMat_denseGETRF(cols, 3, 3, piv) != 0) {
-            /* no restoring stiffness (contacts lost): lower the frame and try again */
-            if (it == 59)
-                return tm_error_set(err, TM_ESOLVER, "tractor: no static equilibrium found at the start (x = %.2f m, y = %.2f m)",
-                                    env->x0, env->y0);
-            y[S_Z] -= 0.005;
-            continue;
-        }
-        double dxv[3] = {-r0[0], -r0[1], -r0[2]};
-        SUNDlsMat_denseGETRS(cols, 3, piv, dxv);
-        /* limit the Newton step to 1 cm / 0.01 rad: the soil law is stiff near zero */
-        for (int k = 0; k < 3; k++) {
-            double st = dxv[k];
-            if (st > 0.01) st = 0.01;
-            if (st < -0.01) st = -0.01;
-            y[idx[k]] += st;
-        }
-    }
+    static const int idx[3] = {S_Z, S_SP, S_SR}, acc[3] = {S_ZD, S_SPD, S_SRD}, lower[1] = {S_Z};
+    /* Newton steps of at most 1 cm / 0.01 rad: the soil law is stiff near zero sinkage */
+    const vi_equilibrium q = {3, idx, acc, NULL, 1e-7, 0.01, 60, 1e-9, INFINITY, 0, 1, lower, 0.005};
+    tractor_eq_ctx ctx = {p, env};
+    if (vi_equilibrium_solve(&q, tractor_eq_eval, &ctx, y, S_COUNT, NULL) != 0)
+        return tm_error_set(err, TM_ESOLVER, "tractor: invalid state while finding the static equilibrium "
+                            "(x = %.2f m, y = %.2f m)", env->x0, env->y0);
     return TM_OK;
 }
 
