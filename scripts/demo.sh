@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The default study of `make demo`: graded roads of the reference tractor's test surfaces
 # ([T]: class B cement, class E farmland), verified, written as CSV, OpenCRG and JSON, drawn
-# as figures (PNG: spectra against the ISO classes, the tracks, the field's heightmap).
+# as figures (PNG: spectra against the ISO classes, the tracks, the field's heightmap); the
+# tractor's trials, one trial of each other vehicle model, and short Monte Carlo studies.
 set -euo pipefail
 build=${1:-build}
 out=demo-output
@@ -31,6 +32,20 @@ m = d["metrics"]
 keys = ["offset_front_m", "offset_rear_m", "deviation_front_pct", "radius_mean_m", "radius_fit_m",
         "slip_left", "slip_right", "sinkage_mean_m", "awz_rms_mps2", "speed_mean_mps"]
 print("   ", d["status"], ", ".join(f"{k} = {m[k]:.4g}" for k in keys if k in m),
+      f"({d['solver']['steps']} steps, {d['solver']['cpu_s']*1e3:.0f} ms)")
+PY
+done
+for t in crawler_differential crawler_pivot loader_unilateral loader_pivot ackermann_ramp_steer; do
+  echo "== trial: examples/$t.ini (seed 1)"
+  "$tm" trial "examples/$t.ini" --seed 1 --out "$out/trial_$t" --quiet
+  python3 - "$out/trial_$t/metrics.json" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+m = d["metrics"]
+keys = ["radius_mean_m", "radius_fit_m", "slip_inner", "slip_outer", "torque_inner_Nm", "torque_outer_Nm",
+        "pressure_outer_Pa", "steering_moment_Nm", "pivot_time_360_s", "yaw_rate_mean_radps",
+        "lat_acc_max_mps2", "slip_angle_max_rad", "fy_max_N", "mz_max_Nm", "rack_force_max_N", "sw_torque_max_Nm"]
+print("   ", d["vehicle"], d["maneuver"], d["status"], ", ".join(f"{k} = {m[k]:.4g}" for k in keys if k in m),
       f"({d['solver']['steps']} steps, {d['solver']['cpu_s']*1e3:.0f} ms)")
 PY
 done
