@@ -456,6 +456,13 @@ static void test_cli_bad_input(void **state)
     assert_non_null(err);
     assert_non_null(strstr(err, "model = rigid"));
     free(err);
+    /* the rigid ground's friction is not used: the .tir carries it */
+    snprintf(args, sizeof args, "trial %s --out %s/o --set ground.mu=0.9", RAMP_INI, dir);
+    assert_int_equal(tu_cli_run(bin, dir, args), 2);
+    err = tu_slurp_in(dir, "err.txt");
+    assert_non_null(err);
+    assert_non_null(strstr(err, "[ground] mu is not used by the ackermann model"));
+    free(err);
     /* out-of-range parameter and a linkage that does not close */
     snprintf(args, sizeof args, "trial %s --out %s/o --set vehicle.a_cg=3", RAMP_INI, dir);
     assert_int_equal(tu_cli_run(bin, dir, args), 2);

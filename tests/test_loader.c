@@ -306,6 +306,10 @@ static void test_bad_input(void **state)
     const char *const tf[] = {"maneuver.type=turn_front", NULL};
     const char *const ntf[] = {"turn_front", "not a manoeuvre of the loader", "unilateral", NULL};
     expect_setup_error(tf, ntf);
+    /* the rigid ground's friction is not the loader's (its tyres carry mu_x, mu_y) */
+    const char *const gmu[] = {"ground.mu=0.5", NULL};
+    const char *const ngmu[] = {"[ground] mu is not used by the loader", "mu_x", NULL};
+    expect_setup_error(gmu, ngmu);
     /* pump flow: 45 mL/rev x 2400 rpm x 0.95 over two 560 mL/rev motors = 9.593 rad/s */
     const char *const fast[] = {"maneuver.type=pivot", "maneuver.drive_omega=12", NULL};
     const char *const nfast[] = {"12 rad/s", "at most 9.593 rad/s", NULL};

@@ -751,6 +751,8 @@ static tm_status ack_configure(void *vp, const tm_config *cfg, tm_error *err)
     if (gm && strcmp(gm, "rigid") != 0)
         return tm_error_set(err, TM_EINVAL, "%s: [ground] model = %s: the ackermann model's MF 5.2 tyres are a road-tyre "
                                             "model: use [ground] model = rigid", gwhere, gm);
+    if (vi_refuse_ground_friction(cfg, "ackermann", "the .tir file's PDY1 and LMUY", err) != TM_OK)
+        return TM_EINVAL;
     tm_status st = read_tyre(cfg, "tyre_file", &p->tyre_front, p->tyre_name[0], sizeof p->tyre_name[0], err);
     if (st != TM_OK) {
         if (!tm_config_get(cfg, "vehicle", "tyre_file", NULL))

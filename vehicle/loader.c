@@ -555,6 +555,13 @@ static void loader_outputs(const void *vp, const tm_env *env, double t, const do
     o->extra[11] = o->pressure_right;
 }
 
+/* Non-numeric checks of the configuration: the tyre friction is [vehicle] mu_x / mu_y. */
+static tm_status loader_configure(void *vp, const tm_config *cfg, tm_error *err)
+{
+    (void)vp;
+    return vi_refuse_ground_friction(cfg, "loader", "[vehicle] mu_x, mu_y and the Magic Formula shape factors", err);
+}
+
 typedef struct loader_eq_ctx {
     const loader_params *p;
     const tm_env *env;
@@ -620,6 +627,6 @@ const tm_vehicle_ops tm_loader_ops = {
     loader_extent,
     loader_columns,
     NULL, /* no text keys */
-    NULL,
+    loader_configure,
     TM_VF_SKID | TM_VF_HYDRO | TM_VF_RIDE,
 };

@@ -118,3 +118,16 @@ int vi_equilibrium_solve(const vi_equilibrium *q, int (*eval)(void *ctx, const d
         *resid = nrm;
     return nrm < q->tol || nrm < q->accept ? 0 : 2;
 }
+
+tm_status vi_refuse_ground_friction(const tm_config *cfg, const char *model, const char *instead,
+                                    tm_error *err)
+{
+    static const char *const keys[] = {"mu", "K"};
+    for (size_t i = 0; i < 2; i++) {
+        const char *where = NULL;
+        if (tm_config_get(cfg, "ground", keys[i], &where))
+            return tm_error_set(err, TM_EINVAL, "%s: [ground] %s is not used by the %s model: its tyres carry their "
+                                "own friction (%s); remove it", where, keys[i], model, instead);
+    }
+    return TM_OK;
+}

@@ -10,6 +10,8 @@
 
 #include <stddef.h>
 
+#include "terramc/vehicle.h"
+
 /** Normal equations of the least-squares plane h = a + b u + c v (u, v: body coordinates of
  *  a contact relative to the ride reference, h: the road height under it). */
 typedef struct vi_plane {
@@ -51,5 +53,12 @@ typedef struct vi_equilibrium {
  *  weighted residual. */
 int vi_equilibrium_solve(const vi_equilibrium *q, int (*eval)(void *ctx, const double *y, double *ydot),
                          void *ctx, double *y, size_t ny, double *resid);
+
+/** A model whose tyres carry their own friction (the loader's Magic Formula, the .tir of the
+ *  Ackermann vehicle) does not use the rigid ground's friction law: refuse [ground] mu and
+ *  K (TM_EINVAL naming file:line and what to set instead) so that they are not silently
+ *  ignored. */
+tm_status vi_refuse_ground_friction(const tm_config *cfg, const char *model, const char *instead,
+                                    tm_error *err);
 
 #endif /* TERRAMC_VEHICLE_INTERNAL_H */
