@@ -1241,6 +1241,7 @@ tm_status tm_trial_run(const tm_trial_setup *s, tm_trial_work *w, uint64_t seed,
         k++;
         CVodeGetDky(w->cvode, t, 1, w->yd);
         tm_vehicle_out o;
+        _Static_assert(sizeof o % sizeof(double) == 0, "tm_vehicle_out holds doubles only");
         for (size_t i = 0; i < sizeof o / sizeof(double); i++)
             ((double *)&o)[i] = NAN;
         int full = done || (k % record_every) == 1; /* contact quantities at 50 Hz */
