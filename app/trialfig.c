@@ -327,6 +327,7 @@ static const char *maneuver_title(const char *m)
 typedef struct traj {
     size_t n;
     double *t, *x, *y, *fx, *fy;
+    double *h; /* heading_rad, NULL when the file has none */
 } traj;
 
 static void traj_free(traj *tr)
@@ -336,6 +337,7 @@ static void traj_free(traj *tr)
     free(tr->y);
     free(tr->fx);
     free(tr->fy);
+    free(tr->h);
     memset(tr, 0, sizeof *tr);
 }
 
@@ -359,6 +361,8 @@ static tm_status traj_read(const char *path, traj *tr, tm_error *err)
     tr->y = column(&t, cy);
     tr->fx = column(&t, cfx);
     tr->fy = column(&t, cfy);
+    int ch = table_col(&t, "heading_rad");
+    tr->h = ch >= 0 ? column(&t, ch) : NULL;
     table_free(&t);
     if (!tr->t || !tr->x || !tr->y || !tr->fx || !tr->fy) {
         traj_free(tr);
@@ -450,7 +454,14 @@ static tm_status trial_relative(const char *dir, const traj *tr, double radius, 
     enum { CAP = 4 * TM_MAX_HALF_TURNS + 4 };
     size_t idx[CAP];
     int type[CAP];
-    size_t ne = extrema(qx, n, min_sep, idx, type, CAP);
+    /* as vehicle/trial.c: extrema from the first eighth of a turn on (a vehicle starting at
+     * rest creeps before its drive input, which is no half-turn extremum) */
+    size_t i0 = 0;
+    while (tr->h && i0 + 2 < n && fabs(tr->h[i0] - tr->h[0]) < 0.25 * M_PI)
+        i0++;
+    size_t ne = extrema(qx + i0, n - i0, min_sep, idx, type, CAP);
+    for (size_t k = 0; k < ne; k++)
+        idx[k] += i0;
     TRY(tm_fig_create(w, h, &fig, err));
     TRY(tm_fig_title(fig, "Relative position of the reference point", subtitle, err));
     double ylo = INFINITY, yhi = -INFINITY;
