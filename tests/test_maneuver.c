@@ -177,6 +177,34 @@ static void test_new_keys_ranges(void **state)
     assert_non_null(strstr(e.message, "step_end"));
 }
 
+/* A draw that makes the vehicle leave the road (here a longer tractor: a larger turning
+ * circle on a road sized for the nominal one) fails the trial with a message saying so,
+ * instead of driving on the road's edge extended flat. The nominal trial stays on. */
+static void test_leaving_the_road_fails(void **state)
+{
+    (void)state;
+    tm_config *cfg = NULL;
+    tm_error e;
+    assert_int_equal(tm_config_load("examples/tractor_turn_front.ini", &cfg, &e), TM_OK);
+    assert_int_equal(tm_config_set(cfg, "maneuver.turns=1", &e), TM_OK);
+    tm_trial_setup *s = NULL;
+    assert_int_equal(tm_trial_setup_create(cfg, &s, &e), TM_OK);
+    tm_config_free(cfg);
+    tm_trial_work *w = NULL;
+    assert_int_equal(tm_trial_work_create(s, &w, &e), TM_OK);
+    tm_trial_result r;
+    tm_trial_run(s, w, 1, 0, &r, NULL, NULL);
+    assert_int_equal(r.status, TM_OK);
+    tm_trial_work_reset(w);
+    assert_int_equal(tm_trial_work_set(w, "vehicle", "L2", 5.0, &e), TM_OK);
+    tm_trial_run(s, w, 1, 0, &r, NULL, NULL);
+    assert_int_equal(r.status, TM_EINVAL);
+    if (!strstr(r.message, "left the road") || !strstr(r.message, "[road] length or width"))
+        fail_msg("message: %s", r.message);
+    tm_trial_work_free(w);
+    tm_trial_setup_free(s);
+}
+
 /* The command line: one message, exit status 2, no output written. */
 static void test_cli_refuses_maneuver(void **state)
 {
@@ -208,6 +236,7 @@ int main(void)
         cmocka_unit_test(test_metric_lists),
         cmocka_unit_test(test_tractor_refuses_skid_maneuvers),
         cmocka_unit_test(test_new_keys_ranges),
+        cmocka_unit_test(test_leaving_the_road_fails),
         cmocka_unit_test(test_cli_refuses_maneuver),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

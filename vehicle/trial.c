@@ -1010,6 +1010,35 @@ static double time_360(const sample *sm, size_t n, double t_full)
     return NAN;
 }
 
+/* The vehicle's footprint (the extent rectangle about the reference point, turned with the
+ * heading) must stay on the road grid: outside it the road is only its edge extended flat.
+ * The set-up sizes the road for the nominal manoeuvre; a Monte Carlo draw (a radius, a
+ * steering angle, a speed) or a sliding vehicle can still leave it. 0 when it stayed on. */
+static int left_road(const tm_trial_work *w, char *msg, size_t len)
+{
+    const tm_trial_setup *s = w->setup;
+    const tm_grid *g = &w->grid;
+    double front, rear, hw;
+    s->ops->extent(w->params, &front, &rear, &hw);
+    double xlo = g->x0, xhi = g->x0 + (double)(g->nx - 1) * g->dx;
+    double ylo = g->v0, yhi = g->v0 + (double)(g->ny - 1) * g->dy;
+    for (size_t i = 0; i < w->nsmp; i++) {
+        const sample *sm = &w->smp[i];
+        double c = cos(sm->heading), sn = sin(sm->heading);
+        for (int k = 0; k < 4; k++) {
+            double u = k < 2 ? front : -rear, v = (k % 2) ? hw : -hw;
+            double px = sm->x + u * c - v * sn, py = sm->y + u * sn + v * c;
+            if (px < xlo || px > xhi || py < ylo || py > yhi) {
+                snprintf(msg, len, "the vehicle left the road at t = %.2f s (a corner of its footprint at x = %.2f m, "
+                         "y = %.2f m; the road spans x [%.2f, %.2f] m, y [%.2f, %.2f] m): make [road] length or width larger",
+                         sm->t, px, py, xlo, xhi, ylo, yhi);
+                return 1;
+            }
+        }
+    }
+    return 0;
+}
+
 static void compute_metrics(tm_trial_work *w, tm_trial_result *r)
 {
     const tm_trial_setup *s = w->setup;
@@ -1288,8 +1317,12 @@ tm_status tm_trial_run(const tm_trial_setup *s, tm_trial_work *w, uint64_t seed,
     r->rhs_evals = nfe + nfeLS;
     r->failures = netf + ncf;
     r->n_samples = w->nsmp;
-    if (r->status == TM_OK)
-        compute_metrics(w, r);
+    if (r->status == TM_OK) {
+        if (left_road(w, r->message, sizeof r->message))
+            r->status = TM_EINVAL;
+        else
+            compute_metrics(w, r);
+    }
     for (int i = 0; i < TM_M_COUNT && r->status == TM_OK; i++)
         if (isinf(r->metric[i])) {
             r->status = TM_ESOLVER;
