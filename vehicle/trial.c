@@ -137,6 +137,23 @@ static const char *get_word(parse_ctx *pc, const char *sec, const char *key, con
     return def;
 }
 
+/* The [maneuver] numbers a Monte Carlo trial may vary besides speed, heading and offset
+ * (the model's commands are derived again): one range for the set-up and the draws. */
+typedef struct man_key {
+    const char *key;
+    size_t offset;      /* of the double in tm_maneuver */
+    double lo, hi;      /* valid range in the key's unit */
+    int positive;       /* > 0 (lo exclusive) */
+    double scale;       /* field = value * scale */
+    const char *unit;
+} man_key;
+
+static const man_key MAN_KEYS[] = {
+    {"drive_omega", offsetof(tm_maneuver, drive_omega), 0.0, 200.0, 0, 1.0, "rad/s"},
+    {"speed_ratio", offsetof(tm_maneuver, speed_ratio), -1.0, 0.999, 0, 1.0, "-"},
+    {"sw_angle_deg", offsetof(tm_maneuver, sw_angle), 0.0, 1080.0, 1, M_PI / 180.0, "deg"},
+};
+
 /* Every entry must be a known section and key. */
 static tm_status check_keys(const tm_config *cfg, const tm_vehicle_ops *ops, tm_error *err)
 {
@@ -475,12 +492,17 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
         pc.st = tm_error_set(err, TM_EINVAL, "%s: [maneuver] step_end = %g s is out of range: it must be >= step_start = %g s",
                              wh, s->man.step_end, s->man.step_start);
     }
-    get_num(&pc, "maneuver", "drive_omega", 0.0, 200.0, "rad/s", &s->man.drive_omega);
-    get_num(&pc, "maneuver", "speed_ratio", -1.0, 0.999, "-", &s->man.speed_ratio);
-    double swd = s->man.sw_angle * 180.0 / M_PI, swr = s->man.sw_rate * 180.0 / M_PI;
-    get_pos(&pc, "maneuver", "sw_angle_deg", 1080.0, "deg", &swd);
+    for (size_t i = 0; i < sizeof MAN_KEYS / sizeof MAN_KEYS[0]; i++) {
+        const man_key *mk = &MAN_KEYS[i];
+        double *f = (double *)((char *)&s->man + mk->offset), shown = *f / mk->scale;
+        if (mk->positive)
+            get_pos(&pc, "maneuver", mk->key, mk->hi, mk->unit, &shown);
+        else
+            get_num(&pc, "maneuver", mk->key, mk->lo, mk->hi, mk->unit, &shown);
+        *f = shown * mk->scale;
+    }
+    double swr = s->man.sw_rate * 180.0 / M_PI;
     get_pos(&pc, "maneuver", "sw_rate_degps", 3000.0, "deg/s", &swr);
-    s->man.sw_angle = swd * M_PI / 180.0;
     s->man.sw_rate = swr * M_PI / 180.0;
     get_num(&pc, "maneuver", "hold_time", 0.0, 600.0, "s", &s->man.hold_time);
     get_num(&pc, "maneuver", "steer_start", 0.0, 600.0, "s", &s->man.steer_start);
@@ -789,16 +811,14 @@ tm_status tm_trial_work_set(tm_trial_work *w, const char *section, const char *k
             w->man.lateral_offset = v;
             return TM_OK;
         }
-        double *mt = !strcmp(key, "speed_ratio") ? &w->man.speed_ratio
-                     : !strcmp(key, "drive_omega") ? &w->man.drive_omega
-                     : !strcmp(key, "sw_angle_deg") ? &w->man.sw_angle : NULL;
-        if (mt) {
-            double lo = mt == &w->man.speed_ratio ? -1.0 : 0.0, hi = mt == &w->man.speed_ratio ? 0.999
-                                                                   : mt == &w->man.drive_omega ? 200.0 : 1080.0;
-            if (v < lo || v > hi || (mt == &w->man.sw_angle && !(v > 0.0)))
+        for (size_t i = 0; i < sizeof MAN_KEYS / sizeof MAN_KEYS[0]; i++) {
+            const man_key *mk = &MAN_KEYS[i];
+            if (strcmp(key, mk->key) != 0)
+                continue;
+            if (v < mk->lo || v > mk->hi || (mk->positive && !(v > 0.0)))
                 return tm_error_set(err, TM_EINVAL, "[maneuver] %s = %g is out of range: valid range [%g, %g]%s", key, v,
-                                    lo, hi, mt == &w->man.sw_angle ? " (> 0)" : "");
-            *mt = mt == &w->man.sw_angle ? v * M_PI / 180.0 : v;
+                                    mk->lo, mk->hi, mk->positive ? " (> 0)" : "");
+            *(double *)((char *)&w->man + mk->offset) = v * mk->scale;
             return derive(s->ops, w->params, &w->man, &w->env.cmd, err);
         }
         if (!strcmp(key, "speed")) {
