@@ -1,9 +1,8 @@
 /*
  * cmd_plot.c — `terramc plot DIR`: (re)draw the figures of a trial or study directory
- * (app/trialfig.c; docs/figures.md).
+ * (output/trialfig.c; docs/figures.md).
  */
 #include "cli.h"
-#include "trialfig.h"
 
 #include "terramc/output.h"
 
@@ -92,13 +91,13 @@ int cmd_plot(int argc, char **argv)
     }
     const char *dir = argv[optind];
     tm_error err;
-    if (trialfig_detect(dir) == TRIALFIG_NONE) {
-        trialfig_dir(dir, w, h, NULL, &err);
+    if (tm_figures_detect(dir) == TM_FIGURES_NONE) {
+        tm_figures_dir(dir, w, h, NULL, &err);
         cli_error(CMD, "%s", err.message);
         return TM_EXIT_USAGE;
     }
     int written = 0;
-    if (trialfig_dir(dir, w, h, &written, &err) != TM_OK) {
+    if (tm_figures_dir(dir, w, h, &written, &err) != TM_OK) {
         cli_error(CMD, "figure: %s", err.message);
         return TM_EXIT_FAIL;
     }

@@ -11,7 +11,6 @@
  * the first `trajectories` trials with their draws to write trajectory_<trial>.csv.
  */
 #include "cli.h"
-#include "trialfig.h"
 
 #include "terramc/output.h"
 
@@ -207,7 +206,7 @@ static void write_trajectories(run_ctx *c, uint64_t seed, uint64_t ntrials, cons
         tm_status st = run_one(c, rw, seed, i, p, NULL, msg, sizeof msg, 1); /* a failed trial has no trajectory */
         if (i == 0 && st == TM_OK && c->figures) {
             int n = 0;
-            if (trialfig_road(c->out, tm_trial_work_road(rw->w[0]), tm_trial_setup_road(c->setups[0]),
+            if (tm_figures_road(c->out, tm_trial_work_road(rw->w[0]), tm_trial_setup_road(c->setups[0]),
                               c->fig_w, c->fig_h, &n, &e) != TM_OK)
                 cli_error(CMD, "figure: %s (the numeric results are written)", e.message);
         }
@@ -568,7 +567,7 @@ int cmd_run(int argc, char **argv)
     /* figures last (rank 0): a figure failure keeps the numeric results */
     if (figures && tm_mpi_rank() == 0) {
         int nfig = 0;
-        if (trialfig_study(out, fig_w, fig_h, &nfig, &err) != TM_OK) {
+        if (tm_figures_study(out, fig_w, fig_h, &nfig, &err) != TM_OK) {
             cli_error(CMD, "figure: %s (the numeric results are written)", err.message);
             if (rc == TM_EXIT_OK)
                 rc = TM_EXIT_FAIL;

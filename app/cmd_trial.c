@@ -8,7 +8,6 @@
  * naming file, line, key and valid range; exit 2; nothing written.
  */
 #include "cli.h"
-#include "trialfig.h"
 
 #include "terramc/output.h"
 
@@ -250,8 +249,8 @@ int cmd_trial(int argc, char **argv)
     /* figures last: a figure failure keeps the numbers written above */
     if (figures) {
         int nfig = 0;
-        if (trialfig_road(out, tm_trial_work_road(work), tm_trial_setup_road(setup), fig_w, fig_h, &nfig, &err) != TM_OK ||
-            trialfig_trial(out, fig_w, fig_h, &nfig, &err) != TM_OK) {
+        if (tm_figures_road(out, tm_trial_work_road(work), tm_trial_setup_road(setup), fig_w, fig_h, &nfig, &err) != TM_OK ||
+            tm_figures_trial(out, fig_w, fig_h, &nfig, &err) != TM_OK) {
             cli_error(CMD, "figure: %s (the numeric results are written)", err.message);
             rc = TM_EXIT_FAIL;
         } else if (!quiet && res.status == TM_OK) {

@@ -4,15 +4,13 @@
  * `terramc plot DIR` redraws them (exit 2 and no file for a directory without results),
  * every PNG decodes to the expected size, and a synthetic straight trajectory is drawn on
  * the pixel row its y maps to.
- *
- * app/trialfig.c is compiled into this test (the Makefile links tests with the library only).
  */
 #include "testutil.h"
 
 #include <dirent.h>
 
 #include "terramc/output.h"
-#include "../app/trialfig.c"
+#include "../output/trialfig.c" /* its static helpers (extrema, readers) are tested */
 
 static char dir[256];
 static char bin[512];
@@ -208,7 +206,7 @@ static void test_pixel_row(void **state)
     fclose(f);
     tm_fig *fig = NULL;
     tm_error e;
-    if (trialfig_trial_top(d, 800, 500, &fig, &e) != TM_OK)
+    if (tm_figures_trial_top(d, 800, 500, &fig, &e) != TM_OK)
         fail_msg("%s", e.message);
     double px, py;
     assert_true(tm_fig_to_pixel(fig, 5.0, 0.4, &px, &py));

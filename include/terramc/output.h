@@ -447,6 +447,40 @@ const tm_grid *tm_heightmap16_grid(const tm_heightmap16 *hm);
 /** z_scale_m of the file [m per gray level]. */
 double tm_heightmap16_scale(const tm_heightmap16 *hm);
 
+/* ================================================================ trial and study figures */
+/*
+ * The figures of a trial or study directory, drawn from the files `terramc trial` /
+ * `terramc run` (or the study API) wrote: trajectories.png, relative_position.png (turning
+ * tests), <metric>_hist.png (studies), heightmap.png and psd.png (the road of the trial, or
+ * of trial 0 of a study). docs/figures.md §"Trial and study figures".
+ */
+/** What a directory holds. */
+typedef enum tm_figures_kind {
+    TM_FIGURES_NONE = 0,  /**< no results */
+    TM_FIGURES_TRIAL = 1, /**< metrics.json + trajectory.csv */
+    TM_FIGURES_STUDY = 2  /**< summary.json + trials.csv */
+} tm_figures_kind;
+
+tm_figures_kind tm_figures_detect(const char *dir);
+
+/** Draw every figure of a trial directory at width x height pixels into dir.
+ *  *written (may be NULL) counts the PNGs written. */
+tm_status tm_figures_trial(const char *dir, int width, int height, int *written, tm_error *err);
+/** As tm_figures_trial, and hand back the rendered trajectories figure (free with
+ *  tm_fig_free) for its layout queries (tm_fig_to_pixel; used by tests/test_plot.c). */
+struct tm_fig;
+tm_status tm_figures_trial_top(const char *dir, int width, int height, struct tm_fig **fig,
+                             tm_error *err);
+/** Draw every figure of a study directory. */
+/** heightmap.png (the trial's road) and psd.png (Welch estimate of its centre longitudinal
+ *  section against the target) into dir. */
+tm_status tm_figures_road(const char *dir, const tm_grid *road, const tm_road_spec *target,
+                        int width, int height, int *written, tm_error *err);
+tm_status tm_figures_study(const char *dir, int width, int height, int *written, tm_error *err);
+/** Detect and draw; TM_EINVAL when the directory has no results. */
+tm_status tm_figures_dir(const char *dir, int width, int height, int *written, tm_error *err);
+
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,5 +1,5 @@
 /*
- * trialfig.c — figures of a trial or study directory (see trialfig.h).
+ * trialfig.c — figures of a trial or study directory (declared in include/terramc/output.h).
  *
  * Trial (metrics.json + trajectory.csv):
  *   trajectories.png       top view [m], equal scales (lateral stretched by a noted nice
@@ -17,7 +17,6 @@
  *                          time) as lines.
  *   <metric>_hist.png      histograms of the key metric columns of trials.csv (ok rows).
  */
-#include "trialfig.h"
 
 #include "terramc/output.h"
 #include "terramc/vehicle.h"
@@ -44,13 +43,13 @@ static int file_exists(const char *dir, const char *name)
     return stat(p, &s) == 0 && S_ISREG(s.st_mode);
 }
 
-trialfig_kind trialfig_detect(const char *dir)
+tm_figures_kind tm_figures_detect(const char *dir)
 {
     if (file_exists(dir, "summary.json") && file_exists(dir, "trials.csv"))
-        return TRIALFIG_STUDY;
+        return TM_FIGURES_STUDY;
     if (file_exists(dir, "metrics.json") && file_exists(dir, "trajectory.csv"))
-        return TRIALFIG_TRIAL;
-    return TRIALFIG_NONE;
+        return TM_FIGURES_TRIAL;
+    return TM_FIGURES_NONE;
 }
 
 /* ---------------------------------------------------------------- CSV */
@@ -656,12 +655,12 @@ out:
     return st;
 }
 
-tm_status trialfig_trial(const char *dir, int width, int height, int *written, tm_error *err)
+tm_status tm_figures_trial(const char *dir, int width, int height, int *written, tm_error *err)
 {
     return trial_impl(dir, width, height, written, NULL, err);
 }
 
-tm_status trialfig_trial_top(const char *dir, int width, int height, tm_fig **fig, tm_error *err)
+tm_status tm_figures_trial_top(const char *dir, int width, int height, tm_fig **fig, tm_error *err)
 {
     *fig = NULL;
     return trial_impl(dir, width, height, NULL, fig, err);
@@ -888,7 +887,7 @@ static void to_marked_line(const table *t, const char *offcol, traj *trs, const 
     }
 }
 
-tm_status trialfig_study(const char *dir, int width, int height, int *written, tm_error *err)
+tm_status tm_figures_study(const char *dir, int width, int height, int *written, tm_error *err)
 {
     char p[4096];
     table t;
@@ -972,13 +971,13 @@ out:
     return st;
 }
 
-tm_status trialfig_dir(const char *dir, int width, int height, int *written, tm_error *err)
+tm_status tm_figures_dir(const char *dir, int width, int height, int *written, tm_error *err)
 {
-    switch (trialfig_detect(dir)) {
-    case TRIALFIG_STUDY:
-        return trialfig_study(dir, width, height, written, err);
-    case TRIALFIG_TRIAL:
-        return trialfig_trial(dir, width, height, written, err);
+    switch (tm_figures_detect(dir)) {
+    case TM_FIGURES_STUDY:
+        return tm_figures_study(dir, width, height, written, err);
+    case TM_FIGURES_TRIAL:
+        return tm_figures_trial(dir, width, height, written, err);
     default:
         return tm_error_set(err, TM_EINVAL, "'%s' holds no results: a trial directory has metrics.json "
                                             "and trajectory.csv, a study directory summary.json and trials.csv", dir);
@@ -987,7 +986,7 @@ tm_status trialfig_dir(const char *dir, int width, int height, int *written, tm_
 
 /* ------------------------------------------------------------------ the trial's road */
 
-tm_status trialfig_road(const char *dir, const tm_grid *g, const tm_road_spec *target, int width,
+tm_status tm_figures_road(const char *dir, const tm_grid *g, const tm_road_spec *target, int width,
                         int height, int *written, tm_error *err)
 {
     char path[4096];
