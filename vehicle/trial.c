@@ -866,21 +866,48 @@ tm_status tm_trial_work_set(tm_trial_work *w, const char *section, const char *k
 
 /* ================================================================ metrics */
 
-static const char *const METRIC_NAMES[TM_M_COUNT] = {
-    "offset_front_m", "offset_rear_m", "deviation_front_pct", "deviation_rear_pct",
-    "speed_max_mps", "speed_min_mps", "speed_mean_mps", "speed_std_mps",
-    "radius_mean_m", "radius_fit_m", "lateral_drift_mean_m",
-    "slip_inner", "slip_outer", "torque_inner_Nm", "torque_outer_Nm",
-    "slip_left", "slip_right", "torque_left_Nm", "torque_right_Nm",
-    "sinkage_mean_m", "awz_rms_mps2", "distance_m", "time_s",
-    "yaw_rate_mean_radps", "steering_moment_Nm", "pivot_time_360_s",
-    "pressure_left_Pa", "pressure_right_Pa", "pressure_inner_Pa", "pressure_outer_Pa",
-    "yaw_rate_max_radps", "lat_acc_max_mps2", "slip_angle_max_rad", "fy_max_N", "mz_max_Nm",
-    "rack_force_max_N", "sw_torque_max_Nm"};
+static const tm_metric_def METRIC_DEFS[TM_M_COUNT] = {
+    {"offset_front_m", "m", "lateral offset of the front reference point from the marked line at the end"},
+    {"offset_rear_m", "m", "lateral offset of the rear reference point from the marked line at the end"},
+    {"deviation_front_pct", "%", "front offset per distance driven"},
+    {"deviation_rear_pct", "%", "rear offset per distance driven"},
+    {"speed_max_mps", "m/s", "largest forward speed"},
+    {"speed_min_mps", "m/s", "smallest forward speed"},
+    {"speed_mean_mps", "m/s", "mean forward speed"},
+    {"speed_std_mps", "m/s", "standard deviation of the forward speed"},
+    {"radius_mean_m", "m", "mean half-turn radius (peak to trough of the relative position / 2)"},
+    {"radius_fit_m", "m", "radius of the least-squares circle through the steady path"},
+    {"lateral_drift_mean_m", "m", "mean shift of the turning circle between successive turns"},
+    {"slip_inner", "-", "longitudinal slip of the inner side"},
+    {"slip_outer", "-", "longitudinal slip of the outer side"},
+    {"torque_inner_Nm", "N m", "mean drive torque of the inner side"},
+    {"torque_outer_Nm", "N m", "mean drive torque of the outer side"},
+    {"slip_left", "-", "longitudinal slip of the left side"},
+    {"slip_right", "-", "longitudinal slip of the right side"},
+    {"torque_left_Nm", "N m", "mean drive torque of the left side"},
+    {"torque_right_Nm", "N m", "mean drive torque of the right side"},
+    {"sinkage_mean_m", "m", "mean sinkage of the contact elements"},
+    {"awz_rms_mps2", "m/s^2", "ISO 2631-1 Wk-weighted RMS seat acceleration"},
+    {"distance_m", "m", "path length of the reference point"},
+    {"time_s", "s", "duration of the run"},
+    {"yaw_rate_mean_radps", "rad/s", "mean yaw rate in the steady window"},
+    {"steering_moment_Nm", "N m", "steering resistance moment of the lateral ground forces"},
+    {"pivot_time_360_s", "s", "time for 360 deg of heading once the drive is at full input"},
+    {"pressure_left_Pa", "Pa", "mean hydrostatic pressure difference of the left side"},
+    {"pressure_right_Pa", "Pa", "mean hydrostatic pressure difference of the right side"},
+    {"pressure_inner_Pa", "Pa", "mean hydrostatic pressure difference of the inner side"},
+    {"pressure_outer_Pa", "Pa", "mean hydrostatic pressure difference of the outer side"},
+    {"yaw_rate_max_radps", "rad/s", "largest |yaw rate|"},
+    {"lat_acc_max_mps2", "m/s^2", "largest |lateral acceleration|"},
+    {"slip_angle_max_rad", "rad", "largest |tyre slip angle|"},
+    {"fy_max_N", "N", "largest |tyre lateral force|"},
+    {"mz_max_Nm", "N m", "largest |tyre aligning torque|"},
+    {"rack_force_max_N", "N", "largest |steering rack force|"},
+    {"sw_torque_max_Nm", "N m", "largest |steering-wheel torque|"}};
 
 const char *tm_metric_name(int i)
 {
-    return i >= 0 && i < TM_M_COUNT ? METRIC_NAMES[i] : NULL;
+    return i >= 0 && i < TM_M_COUNT ? METRIC_DEFS[i].name : NULL;
 }
 
 static const char *const TRAJ[TM_TRAJ_COLUMNS] = {
@@ -947,6 +974,35 @@ size_t tm_trial_setup_metrics(const tm_trial_setup *s, int *ids, size_t max)
         ids[n++] = id;
     }
     return n;
+}
+
+size_t tm_trial_setup_metric_count(const tm_trial_setup *s)
+{
+    int ids[TM_M_COUNT];
+    return tm_trial_setup_metrics(s, ids, TM_M_COUNT);
+}
+
+const tm_metric_def *tm_trial_setup_metric(const tm_trial_setup *s, size_t i)
+{
+    int ids[TM_M_COUNT];
+    size_t n = tm_trial_setup_metrics(s, ids, TM_M_COUNT);
+    return i < n ? &METRIC_DEFS[ids[i]] : NULL;
+}
+
+double tm_trial_metric_value(const tm_trial_setup *s, const tm_trial_result *r, size_t i)
+{
+    int ids[TM_M_COUNT];
+    size_t n = tm_trial_setup_metrics(s, ids, TM_M_COUNT);
+    return i < n ? r->metric[ids[i]] : NAN;
+}
+
+double tm_trial_result_get(const tm_trial_setup *s, const tm_trial_result *r, const char *name)
+{
+    (void)s;
+    for (int i = 0; i < TM_M_COUNT; i++)
+        if (!strcmp(METRIC_DEFS[i].name, name))
+            return r->metric[i];
+    return NAN;
 }
 
 static double *scratch(tm_trial_work *w, size_t n)
@@ -1346,7 +1402,7 @@ tm_status tm_trial_run(const tm_trial_setup *s, tm_trial_work *w, uint64_t seed,
     for (int i = 0; i < TM_M_COUNT && r->status == TM_OK; i++)
         if (isinf(r->metric[i])) {
             r->status = TM_ESOLVER;
-            snprintf(r->message, sizeof r->message, "metric %s is infinite", METRIC_NAMES[i]);
+            snprintf(r->message, sizeof r->message, "metric %s is infinite", METRIC_DEFS[i].name);
         }
     return r->status;
 }

@@ -396,6 +396,15 @@ enum tm_metric_id {
 /** JSON name of metric i ("offset_front_m", ...). */
 const char *tm_metric_name(int i);
 
+/** A named result: its JSON / CSV name, SI unit ("m", "m/s", "-", "%") and a one-line
+ *  description for people (axis labels, docs). */
+typedef struct tm_metric_def {
+    const char *name;        /**< "offset_front_m" */
+    const char *unit;        /**< "m" */
+    const char *description; /**< "lateral offset of the front axle centre from the line" */
+} tm_metric_def;
+
+
 /** Up to this many half-turn radii / drifts are reported. */
 #define TM_MAX_HALF_TURNS 16
 
@@ -416,6 +425,17 @@ typedef struct tm_trial_result {
 /** The metrics a set-up yields (by manoeuvre and the vehicle's features), in the enum's
  *  order: ids[0..return-1] (max >= TM_M_COUNT is always enough). */
 size_t tm_trial_setup_metrics(const tm_trial_setup *setup, int *ids, size_t max);
+
+/** The metrics a study reports for this set-up: defined (finite) for every successful
+ *  trial, in a fixed order; i < tm_trial_setup_metric_count(). */
+size_t tm_trial_setup_metric_count(const tm_trial_setup *setup);
+const tm_metric_def *tm_trial_setup_metric(const tm_trial_setup *setup, size_t i);
+/** Value of the set-up's study metric i in a trial's result (NaN when not computed). */
+double tm_trial_metric_value(const tm_trial_setup *setup, const tm_trial_result *r, size_t i);
+/** Value of the metric called name in a trial's result; NaN when the trial does not
+ *  compute it (any metric of metrics.json, not only the study list). */
+double tm_trial_result_get(const tm_trial_setup *setup, const tm_trial_result *r,
+                           const char *name);
 
 /** Common trajectory columns (trajectory.csv starts with these; then the vehicle's
  *  tm_trial_setup_columns() extra columns). */
