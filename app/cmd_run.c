@@ -129,9 +129,6 @@ static tm_status worker_create(void *user, void **worker, tm_error *err)
     return TM_OK;
 }
 
-int trial_write_trajectory(const tm_trial_setup *setup, const char *path, const double *rec,
-                           size_t nrec, tm_error *err);
-
 /* Run trial `trial` of every manoeuvre with the drawn params; with rec != NULL also write
  * its trajectories (rank 0, after the study). */
 static tm_status run_one(run_ctx *c, run_worker *rw, uint64_t seed, uint64_t trial,
@@ -159,7 +156,7 @@ static tm_status run_one(run_ctx *c, run_worker *rw, uint64_t seed, uint64_t tri
                          tm_maneuver_name(tm_trial_setup_maneuver(c->setups[m])->type), (unsigned long long)trial);
             else
                 snprintf(path, sizeof path, "%s/trajectory_%llu.csv", c->out, (unsigned long long)trial);
-            if (trial_write_trajectory(c->setups[m], path, rec, nrec, &e) != 0) {
+            if (tm_trial_write_trajectory(c->setups[m], path, rec, nrec, &e) != TM_OK) {
                 snprintf(r.message, sizeof r.message, "%.500s", e.message);
                 r.status = TM_EIO;
             }

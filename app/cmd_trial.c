@@ -13,7 +13,6 @@
 
 #include "terramc/vehicle.h"
 
-#include <cjson/cJSON.h>
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
@@ -71,79 +70,6 @@ static int ensure_dir(const char *dir)
         return -1;
     }
     return 0;
-}
-
-static void add_num(cJSON *o, const char *k, double v)
-{
-    if (isfinite(v))
-        cJSON_AddNumberToObject(o, k, v);
-    else
-        cJSON_AddNullToObject(o, k);
-}
-
-cJSON *trial_metrics_json(const tm_trial_setup *setup, uint64_t seed, const tm_trial_result *r)
-{
-    const tm_maneuver *m = tm_trial_setup_maneuver(setup);
-    cJSON *j = cJSON_CreateObject();
-    cJSON_AddStringToObject(j, "maneuver", tm_maneuver_name(m->type));
-    cJSON_AddStringToObject(j, "vehicle", tm_trial_setup_vehicle_name(setup));
-    cJSON_AddStringToObject(j, "status", r->status == TM_OK ? "ok" : "failed");
-    cJSON_AddStringToObject(j, "message", r->message);
-    cJSON_AddNumberToObject(j, "seed", (double)seed);
-    cJSON *mo = cJSON_AddObjectToObject(j, "metrics");
-    for (int i = 0; i < TM_M_COUNT; i++)
-        if (isfinite(r->metric[i]))
-            cJSON_AddNumberToObject(mo, tm_metric_name(i), r->metric[i]);
-    if (tm_maneuver_is_turn(m->type)) {
-        cJSON *ra = cJSON_AddArrayToObject(mo, "radius_m");
-        for (size_t i = 0; i < r->n_radius; i++)
-            cJSON_AddItemToArray(ra, cJSON_CreateNumber(r->radius[i]));
-        cJSON *da = cJSON_AddArrayToObject(mo, "lateral_drift_m");
-        for (size_t i = 0; i < r->n_drift; i++)
-            cJSON_AddItemToArray(da, cJSON_CreateNumber(r->drift[i]));
-    }
-    cJSON *so = cJSON_AddObjectToObject(j, "solver");
-    cJSON_AddNumberToObject(so, "steps", (double)r->steps);
-    cJSON_AddNumberToObject(so, "rhs_evals", (double)r->rhs_evals);
-    cJSON_AddNumberToObject(so, "failures", (double)r->failures);
-    add_num(so, "cpu_s", r->cpu_s);
-    return j;
-}
-
-int trial_write_trajectory(const tm_trial_setup *setup, const char *path, const double *rec,
-                           size_t nrec, tm_error *err)
-{
-    tm_atomic_file f;
-    if (tm_atomic_open(&f, path, err) != TM_OK)
-        return -1;
-    size_t nc = tm_trial_setup_ncolumns(setup);
-    for (size_t c = 0; c < nc; c++)
-        fprintf(f.fp, "%s%s", c ? "," : "", tm_trial_setup_column(setup, c));
-    fputc('\n', f.fp);
-    for (size_t i = 0; i < nrec; i++) {
-        for (size_t c = 0; c < nc; c++)
-            fprintf(f.fp, "%s%.10g", c ? "," : "", rec[i * nc + c]);
-        fputc('\n', f.fp);
-    }
-    return tm_atomic_commit(&f, err) == TM_OK ? 0 : -1;
-}
-
-int write_json_file(const char *path, cJSON *j, tm_error *err)
-{
-    char *s = cJSON_Print(j);
-    if (!s) {
-        tm_error_set(err, TM_ENOMEM, "out of memory");
-        return -1;
-    }
-    tm_atomic_file f;
-    if (tm_atomic_open(&f, path, err) != TM_OK) {
-        cJSON_free(s);
-        return -1;
-    }
-    fputs(s, f.fp);
-    fputc('\n', f.fp);
-    cJSON_free(s);
-    return tm_atomic_commit(&f, err) == TM_OK ? 0 : -1;
 }
 
 int cmd_trial(int argc, char **argv)
@@ -211,7 +137,6 @@ int cmd_trial(int argc, char **argv)
     tm_trial_work *work = NULL;
     double *rec = NULL;
     size_t nrec = 0;
-    cJSON *j = NULL;
     if (ensure_dir(out) != 0) {
         rc = TM_EXIT_USAGE;
         goto done;
@@ -226,13 +151,12 @@ int cmd_trial(int argc, char **argv)
     tm_trial_run(setup, work, seed, 0, &res, &rec, &nrec);
     char path[4096];
     snprintf(path, sizeof path, "%s/trajectory.csv", out);
-    if (trial_write_trajectory(setup, path, rec, nrec, &err) != 0) {
+    if (tm_trial_write_trajectory(setup, path, rec, nrec, &err) != TM_OK) {
         cli_error(CMD, "%s", err.message);
         goto done;
     }
-    j = trial_metrics_json(setup, seed, &res);
     snprintf(path, sizeof path, "%s/metrics.json", out);
-    if (write_json_file(path, j, &err) != 0) {
+    if (tm_trial_write_metrics(setup, seed, &res, path, &err) != TM_OK) {
         cli_error(CMD, "%s", err.message);
         goto done;
     }
@@ -258,7 +182,6 @@ int cmd_trial(int argc, char **argv)
         }
     }
 done:
-    cJSON_Delete(j);
     free(rec);
     tm_trial_work_free(work);
     tm_trial_setup_free(setup);

@@ -456,6 +456,17 @@ size_t tm_trial_setup_ncolumns(const tm_trial_setup *setup);
 tm_status tm_trial_run(const tm_trial_setup *setup, tm_trial_work *work, uint64_t seed,
                        uint64_t trial, tm_trial_result *result, double **record, size_t *nrec);
 
+/** Write a trial's metrics.json to path (atomically: temp file in the directory, then
+ *  rename): maneuver, vehicle, status, message, seed, the computed metrics by name (finite
+ *  values only; turning tests add the radius_m and lateral_drift_m arrays), solver
+ *  statistics. */
+tm_status tm_trial_write_metrics(const tm_trial_setup *setup, uint64_t seed,
+                                 const tm_trial_result *r, const char *path, tm_error *err);
+/** Write recorded trajectory rows (tm_trial_run's record, nrec rows of
+ *  tm_trial_setup_ncolumns() doubles) as CSV with the set-up's column names, atomically. */
+tm_status tm_trial_write_trajectory(const tm_trial_setup *setup, const char *path,
+                                    const double *rec, size_t nrec, tm_error *err);
+
 /* ================================================================ metrics helpers */
 
 /** Speed statistics: max, min, mean, standard deviation of v[0..n-1]. */
