@@ -87,7 +87,6 @@ typedef struct run_ctx {
     const tm_trial_setup *setups[MAX_MANEUVERS]; /* one per manoeuvre of the study */
     size_t n_setups;
     size_t n_metrics_each[MAX_MANEUVERS];
-    int metric_ids[MAX_MANEUVERS][TM_M_COUNT];
     size_t n_params;
     char psec[TM_MC_MAX_PARAMS][32];
     char pkey[TM_MC_MAX_PARAMS][64];
@@ -153,7 +152,7 @@ static tm_status run_one(run_ctx *c, run_worker *rw, uint64_t seed, uint64_t tri
             char path[4096];
             if (c->n_setups > 1)
                 snprintf(path, sizeof path, "%s/trajectory_%s_%llu.csv", c->out,
-                         tm_maneuver_name(tm_trial_setup_maneuver(c->setups[m])->type), (unsigned long long)trial);
+                         tm_trial_setup_maneuver(c->setups[m])->name, (unsigned long long)trial);
             else
                 snprintf(path, sizeof path, "%s/trajectory_%llu.csv", c->out, (unsigned long long)trial);
             if (tm_trial_write_trajectory(c->setups[m], path, rec, nrec, &e) != TM_OK) {
@@ -163,13 +162,13 @@ static tm_status run_one(run_ctx *c, run_worker *rw, uint64_t seed, uint64_t tri
         }
         free(rec);
         if (r.status != TM_OK) {
-            snprintf(msg, msg_len, "%s%s%s", c->n_setups > 1 ? tm_maneuver_name(tm_trial_setup_maneuver(c->setups[m])->type) : "",
+            snprintf(msg, msg_len, "%s%s%s", c->n_setups > 1 ? tm_trial_setup_maneuver(c->setups[m])->name : "",
                      c->n_setups > 1 ? ": " : "", r.message);
             return r.status;
         }
         if (metrics)
             for (size_t j = 0; j < c->n_metrics_each[m]; j++)
-                metrics[off + j] = r.metric[c->metric_ids[m][j]];
+                metrics[off + j] = tm_trial_metric_value(c->setups[m], &r, j);
         off += c->n_metrics_each[m];
     }
     return TM_OK;
@@ -444,14 +443,12 @@ int cmd_run(int argc, char **argv)
     if (mlist) {
         snprintf(mbuf, sizeof mbuf, "%s", mlist);
         for (char *tok = strtok(mbuf, ", "); tok; tok = strtok(NULL, ", ")) {
-            int known = 0;
-            for (int t = 0; t < TM_MANEUVER_COUNT; t++)
-                known |= !strcmp(tok, tm_maneuver_name((tm_maneuver_type)t));
+            int known = tm_maneuver_find(tok) != NULL;
             if (nman == MAX_MANEUVERS || !known) {
                 char list[256] = "";
-                for (int t = 0; t < TM_MANEUVER_COUNT; t++)
+                for (size_t t = 0; tm_maneuver_at(t); t++)
                     snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", t ? ", " : "",
-                             tm_maneuver_name((tm_maneuver_type)t));
+                             tm_maneuver_at(t)->name);
                 cli_error(CMD, "%s: [study] maneuvers = '%s' is not valid: list up to %d of %s (those the vehicle model does)",
                           where, mlist, MAX_MANEUVERS, list);
                 goto done;
@@ -501,16 +498,16 @@ int cmd_run(int argc, char **argv)
             }
         tm_trial_work_free(probe);
     }
-    const char *mnames[MAX_MANEUVERS * TM_M_COUNT];
-    char mstore[MAX_MANEUVERS * TM_M_COUNT][80];
+    const char *mnames[MAX_MANEUVERS * TM_METRIC_MAX];
+    char mstore[MAX_MANEUVERS * TM_METRIC_MAX][80];
     size_t nmet = 0;
     for (size_t m = 0; m < ctx.n_setups; m++) {
-        const tm_maneuver *man = tm_trial_setup_maneuver(ctx.setups[m]);
-        size_t nids = tm_trial_setup_metrics(ctx.setups[m], ctx.metric_ids[m], TM_M_COUNT);
+        const tm_maneuver_ops *man = tm_trial_setup_maneuver(ctx.setups[m]);
+        size_t nids = tm_trial_setup_metric_count(ctx.setups[m]);
         while (ctx.n_metrics_each[m] < nids) {
-            const char *base = tm_metric_name(ctx.metric_ids[m][ctx.n_metrics_each[m]]);
+            const char *base = tm_trial_setup_metric(ctx.setups[m], ctx.n_metrics_each[m])->name;
             if (ctx.n_setups > 1)
-                snprintf(mstore[nmet], sizeof mstore[nmet], "%s.%s", tm_maneuver_name(man->type), base);
+                snprintf(mstore[nmet], sizeof mstore[nmet], "%s.%s", man->name, base);
             else
                 snprintf(mstore[nmet], sizeof mstore[nmet], "%s", base);
             mnames[nmet] = mstore[nmet];

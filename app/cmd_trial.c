@@ -1,7 +1,7 @@
 /*
  * cmd_trial.c — `terramc trial FILE.ini`: one seeded trial of a vehicle manoeuvre.
  *
- * Writes DIR/trajectory.csv (50 Hz samples, columns of tm_trial_setup_column) and DIR/metrics.json
+ * Writes DIR/trajectory.csv (50 Hz samples, columns of tm_trial_setup_channel) and DIR/metrics.json
  * = {"maneuver", "vehicle", "status": "ok"|"failed", "message", "seed", "metrics": {...},
  *    "radius_m": [...], "lateral_drift_m": [...], "solver": {...}}.
  * Bad input (unknown section or key, out-of-range values, a road too short): one message
@@ -167,7 +167,7 @@ int cmd_trial(int argc, char **argv)
         rc = TM_EXIT_OK;
         if (!quiet)
             fprintf(stderr, "terramc trial: %s: %zu samples, %ld steps, %.1f ms CPU; wrote %s/metrics.json and %s/trajectory.csv\n",
-                    tm_maneuver_name(tm_trial_setup_maneuver(setup)->type), res.n_samples, res.steps,
+                    tm_trial_setup_maneuver(setup)->name, res.n_samples, res.steps,
                     res.cpu_s * 1e3, out, out);
     }
     /* figures last: a figure failure keeps the numbers written above */

@@ -913,14 +913,14 @@ tm_status tm_figures_study(const char *dir, int width, int height, int *written,
         goto out;
     }
     int multi = 0;
-    for (int m = 0; m < TM_MANEUVER_COUNT; m++) {
+    for (size_t m = 0; tm_maneuver_at(m); m++) {
         char col[96];
-        snprintf(col, sizeof col, "%s.radius_mean_m", tm_maneuver_name((tm_maneuver_type)m));
+        snprintf(col, sizeof col, "%s.radius_mean_m", tm_maneuver_at(m)->name);
         if (table_col(&t, col) >= 0) {
             multi = 1;
             break;
         }
-        snprintf(col, sizeof col, "%s.offset_front_m", tm_maneuver_name((tm_maneuver_type)m));
+        snprintf(col, sizeof col, "%s.offset_front_m", tm_maneuver_at(m)->name);
         if (table_col(&t, col) >= 0) {
             multi = 1;
             break;
@@ -938,24 +938,24 @@ tm_status tm_figures_study(const char *dir, int width, int height, int *written,
         for (size_t k = 0; k < sizeof HIST_COLS / sizeof HIST_COLS[0]; k++)
             TRY(study_hist(dir, &t, HIST_COLS[k], sub, width, height, written, err));
     } else {
-        for (int m = 0; m < TM_MANEUVER_COUNT; m++) {
+        for (size_t m = 0; tm_maneuver_at(m); m++) {
             char prefix[64], name[96], col[96];
             for (size_t k = 0; k < ntr; k++)
                 traj_free(&trs[k]);
-            snprintf(prefix, sizeof prefix, "trajectory_%s_", tm_maneuver_name((tm_maneuver_type)m));
+            snprintf(prefix, sizeof prefix, "trajectory_%s_", tm_maneuver_at(m)->name);
             TRY(study_trajectories(dir, prefix, trs, ids, MAXTR, &ntr, err));
             if (m == 0)
                 to_marked_line(&t, "straight.offset_front_m", trs, ids, ntr);
             if (ntr > 0) {
                 int straight = m == 0;
-                snprintf(name, sizeof name, "trajectories_%s.png", tm_maneuver_name((tm_maneuver_type)m));
+                snprintf(name, sizeof name, "trajectories_%s.png", tm_maneuver_at(m)->name);
                 char s2[320];
-                snprintf(s2, sizeof s2, "%s; %s", maneuver_title(tm_maneuver_name((tm_maneuver_type)m)), sub);
+                snprintf(s2, sizeof s2, "%s; %s", maneuver_title(tm_maneuver_at(m)->name), sub);
                 TRY(study_top_view(dir, trs, ntr, straight, straight ? 0.0 : NAN, name, s2,
                                    width, height, written, err));
             }
             for (size_t k = 0; k < sizeof HIST_COLS / sizeof HIST_COLS[0]; k++) {
-                snprintf(col, sizeof col, "%s.%s", tm_maneuver_name((tm_maneuver_type)m), HIST_COLS[k]);
+                snprintf(col, sizeof col, "%s.%s", tm_maneuver_at(m)->name, HIST_COLS[k]);
                 TRY(study_hist(dir, &t, col, sub, width, height, written, err));
             }
         }

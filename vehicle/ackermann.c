@@ -104,7 +104,7 @@ typedef struct ack_params {
 
 _Static_assert(sizeof(ack_params) <= 4096, "parameter block must fit the trial runner's 4096 bytes");
 
-#define P(f) offsetof(ack_params, f)
+#define P(f) offsetof(ack_params, f), 0, 0 /* offset, no scale, no flags */
 static const tm_param_def ack_table[] = {
     {"m_sprung", "kg", 100.0, 1e5, "assumed: 1800 kg, light utility vehicle (Land Rover Defender 110 class, kerb ~2 t)", P(m_sprung)},
     {"m_unsprung", "kg", 1.0, 1e4, "assumed: 60 kg per corner (beam axles, 7.50-16 wheel)", P(m_unsprung)},
@@ -349,7 +349,7 @@ static int ack_eval(const ack_params *p, const tm_env *env, double t, const doub
         return 1;
 
     double I = y[S_INT];
-    double e_v = env->cmd.speed - u_cg, raw;
+    double e_v = tm_command_speed(&env->cmd, t) - u_cg, raw;
     ev->drive = drive_force(p, e_v, I, &raw);
 
     double FX = 0, FY = 0, MZ = 0;          /* planar, about the CG */
@@ -476,15 +476,32 @@ static int steering_feel(const ack_params *p, const ack_eval_out *ev, double *m_
     return 0;
 }
 
-static const char *const ACK_COLUMNS[] = {
-    "sw_angle_rad", "delta_fl_rad", "delta_fr_rad", "alpha_fl_rad", "alpha_fr_rad",
-    "alpha_rl_rad", "alpha_rr_rad", "fy_fl_N", "fy_fr_N", "fy_rl_N", "fy_rr_N",
-    "mz_fl_Nm", "mz_fr_Nm", "mz_rl_Nm", "mz_rr_Nm", "fz_fl_N", "fz_fr_N", "fz_rl_N",
-    "fz_rr_N", "rack_force_N", "sw_torque_Nm"};
+static const tm_channel_def ACK_COLUMNS[] = {
+    {"sw_angle_rad", "rad", "steering-wheel angle"},
+    {"delta_fl_rad", "rad", "road-wheel angle, front left"},
+    {"delta_fr_rad", "rad", "road-wheel angle, front right"},
+    {"alpha_fl_rad", "rad", "tyre slip angle, front left"},
+    {"alpha_fr_rad", "rad", "tyre slip angle, front right"},
+    {"alpha_rl_rad", "rad", "tyre slip angle, rear left"},
+    {"alpha_rr_rad", "rad", "tyre slip angle, rear right"},
+    {"fy_fl_N", "N", "tyre lateral force, front left"},
+    {"fy_fr_N", "N", "tyre lateral force, front right"},
+    {"fy_rl_N", "N", "tyre lateral force, rear left"},
+    {"fy_rr_N", "N", "tyre lateral force, rear right"},
+    {"mz_fl_Nm", "N m", "tyre aligning torque, front left"},
+    {"mz_fr_Nm", "N m", "tyre aligning torque, front right"},
+    {"mz_rl_Nm", "N m", "tyre aligning torque, rear left"},
+    {"mz_rr_Nm", "N m", "tyre aligning torque, rear right"},
+    {"fz_fl_N", "N", "tyre normal load, front left"},
+    {"fz_fr_N", "N", "tyre normal load, front right"},
+    {"fz_rl_N", "N", "tyre normal load, rear left"},
+    {"fz_rr_N", "N", "tyre normal load, rear right"},
+    {"rack_force_N", "N", "steering rack force"},
+    {"sw_torque_Nm", "N m", "steering-wheel torque"}};
 enum { N_COLUMNS = sizeof ACK_COLUMNS / sizeof *ACK_COLUMNS };
 _Static_assert(N_COLUMNS <= TM_EXTRA_MAX, "too many extra columns");
 
-static const char *const *ack_columns(const void *vp, size_t *n)
+static const tm_channel_def *ack_columns(const void *vp, size_t *n)
 {
     (void)vp;
     *n = N_COLUMNS;
@@ -563,49 +580,42 @@ static void ack_outputs(const void *vp, const tm_env *env, double t, const doubl
     x[20] = swt;
 }
 
-/* Commands: straight (no steering, speed ramped in over ramp_time) and ramp_steer (the
- * steering wheel ramps linearly to d * sw_angle at sw_rate, holds, and ramps back). The
- * kinematic radius is wheelbase / tan(mean road-wheel angle at the peak). */
-static tm_status ack_command(const void *vp, const tm_maneuver *man, tm_command *cmd, tm_error *err)
+/* Commands: straight (no steering, speed ramped in over ramp_time) and a steering-wheel
+ * angle d * sw_angle (its time profile is the manoeuvre's, e.g. ramp_steer's linear ramps).
+ * The kinematic radius is wheelbase / tan(mean road-wheel angle at that angle). */
+static tm_status ack_command(const void *vp, const tm_drive_request *req, tm_command *cmd, tm_error *err)
 {
     const ack_params *p = vp;
-    int d = man->direction;
-    switch (man->type) {
-    case TM_MANEUVER_STRAIGHT:
-        cmd->shape = TM_SHAPE_STEP;
-        cmd->t_on = 0.0;
-        cmd->t_full = man->ramp_time;
+    int d = req->direction;
+    cmd->shape = TM_SHAPE_STEP;
+    cmd->t_on = 0.0;
+    cmd->t_full = req->ramp_time;
+    switch (req->mode) {
+    case TM_MODE_STRAIGHT:
         cmd->steer = 0.0;
         cmd->kin_radius = INFINITY;
         cmd->kin_yaw_rate = 0.0;
         return TM_OK;
-    case TM_MANEUVER_RAMP_STEER: {
-        double ramp = man->sw_angle / man->sw_rate;
-        cmd->shape = TM_SHAPE_LINEAR;
-        cmd->t_on = man->steer_start;
-        cmd->t_full = cmd->t_on + ramp;
-        cmd->t_hold_end = cmd->t_full + man->hold_time;
-        cmd->t_off = cmd->t_hold_end + ramp;
-        cmd->steer = d * man->sw_angle;
-        double s_peak = 0.5 * p->pinion_diameter * man->sw_angle;
+    case TM_MODE_STEERING_WHEEL: {
+        cmd->steer = d * req->sw_angle;
+        double s_peak = 0.5 * p->pinion_diameter * req->sw_angle;
         if (s_peak > p->s_limit)
             return tm_error_set(err, TM_EINVAL,
                                 "[maneuver] sw_angle_deg = %g deg needs rack travel %.4f m, beyond the steering's range "
                                 "%.4f m (outer wheel at max_outer_angle_deg = %g deg): valid sw_angle_deg <= %.1f deg",
-                                man->sw_angle / DEG, s_peak, p->s_limit, p->max_outer_angle_deg,
+                                req->sw_angle / DEG, s_peak, p->s_limit, p->max_outer_angle_deg,
                                 p->s_limit / (0.5 * p->pinion_diameter) / DEG);
         double s, delta[2];
         if (steer_angles(p, cmd->steer, &s, delta))
             return tm_error_set(err, TM_EINVAL, "[maneuver] sw_angle_deg = %g deg: the steering linkage does not close",
-                                man->sw_angle / DEG);
+                                req->sw_angle / DEG);
         double mean = 0.5 * (delta[0] + delta[1]);
         cmd->kin_radius = p->wheelbase / tan(fabs(mean));
-        cmd->kin_yaw_rate = d * man->speed / cmd->kin_radius;
+        cmd->kin_yaw_rate = d * req->speed / cmd->kin_radius;
         return TM_OK;
     }
     default:
-        return tm_error_set(err, TM_EINVAL, "[maneuver] type = %s is not a manoeuvre of the ackermann model: use straight or ramp_steer",
-                            tm_maneuver_name(man->type));
+        return tm_error_set(err, TM_EINVAL, "[maneuver] type = %s is not a manoeuvre of the ackermann model", req->maneuver);
     }
 }
 
@@ -636,7 +646,7 @@ static tm_status ack_initial_state(const void *vp, const tm_env *env, double *y,
 {
     const ack_params *p = vp;
     memset(y, 0, S_COUNT * sizeof *y);
-    if (env->ground != &tm_ground_rigid_ops)
+    if (!(env->ground->caps & TM_GC_RIGID))
         return tm_error_set(err, TM_EINVAL, "ackermann: the MF 5.2 tyre is a road-tyre model: use [ground] model = rigid");
     double c = cos(env->heading0), s = sin(env->heading0), v = env->cmd.speed;
     double g = env->gravity;
@@ -798,4 +808,5 @@ const tm_vehicle_ops tm_ackermann_ops = {
     ACK_TEXT_KEYS,
     ack_configure,
     TM_VF_FRONT_STEER | TM_VF_RIDE,
+    (1u << TM_MODE_STRAIGHT) | (1u << TM_MODE_STEERING_WHEEL),
 };

@@ -85,7 +85,7 @@ typedef struct crawler_params {
     double seat_x, seat_y;   /* seat position from A in the chassis frame m */
 } crawler_params;
 
-#define P(f) offsetof(crawler_params, f)
+#define P(f) offsetof(crawler_params, f), 0, 0 /* offset, no scale, no flags */
 static const tm_param_def crawler_table[] = {
     {"mass", "kg", 1.0, 1e6, "assumed: 2000 kg, a small rubber-track carrier chassis ([C] gives no mass)", P(mass)},
     {"Iz", "kg m^2", 1e-3, 1e7, "derived: m (2.0^2 + 1.4^2)/12, a 2.0 m x 1.4 m box", P(Iz)},
@@ -204,11 +204,7 @@ static double track_slip(double u, double Vb)
  * ([C] eq. 4.4 at full shear displacement). */
 static double ground_mu_max(const crawler_params *p, const tm_env *env, double G)
 {
-    if (env->ground == &tm_ground_rigid_ops)
-        return ((const tm_rigid_ground *)env->ground_params)->mu;
-    const tm_soil *s = env->ground_params;
-    double W = 0.5 * G;
-    return (s->c * p->track_width * p->track_length + W * tan(s->phi)) / W;
+    return env->ground->mu_max(env->ground_params, p->track_width, p->track_length, 0.5 * G);
 }
 
 /* ------------------------------------------------------------------ commands */
@@ -218,25 +214,20 @@ static double ground_mu_max(const crawler_params *p, const tm_env *env, double G
  *   straight: both +w; pivot: inner -w, outer +w (0 <= R < B/2); unilateral: inner 0
  *   (braked, R = B/2); differential: inner k w with B/2 <= R(k) <= 2B.
  * The cubic STEP runs from step_start to step_end (default 1 s to 3 s, SPEC §3.3). */
-static tm_status crawler_command(const void *vp, const tm_maneuver *man, tm_command *cmd, tm_error *err)
+static tm_status crawler_command(const void *vp, const tm_drive_request *man, tm_command *cmd, tm_error *err)
 {
     const crawler_params *p = vp;
     double r = p->sprocket_radius, B = p->track_gauge;
     double w = man->drive_omega > 0.0 ? man->drive_omega : man->speed / r;
     int d = man->direction >= 0 ? 1 : -1;
+    int straight = man->mode == TM_MODE_STRAIGHT;
     double k;
-    switch (man->type) {
-    case TM_MANEUVER_STRAIGHT:
+    if (straight) {
         k = 1.0;
-        break;
-    case TM_MANEUVER_PIVOT:
-        k = -1.0;
-        break;
-    case TM_MANEUVER_UNILATERAL:
-        k = 0.0;
-        break;
-    case TM_MANEUVER_DIFFERENTIAL: {
-        k = man->speed_ratio;
+    } else if (man->mode == TM_MODE_SIDE_RATIO && !man->ratio_given) {
+        k = man->side_ratio; /* pivot -1, unilateral 0 */
+    } else if (man->mode == TM_MODE_SIDE_RATIO) {
+        k = man->side_ratio;
         double R = k < 1.0 ? kinematic_radius(B, k) : INFINITY;
         if (!(R >= 0.5 * B * (1.0 - 1e-12) && R <= 2.0 * B * (1.0 + 1e-12)))
             return tm_error_set(err, TM_EINVAL,
@@ -244,15 +235,11 @@ static tm_status crawler_command(const void *vp, const tm_maneuver *man, tm_comm
                                 "outside [B/2, 2B] = [%.3g, %.3g] m of differential steering (SPEC §3.3): "
                                 "valid range of speed_ratio [0, 0.6] (use pivot for k < 0)",
                                 k, R, 0.5 * B, 2.0 * B);
-        break;
-    }
-    default:
-        return tm_error_set(err, TM_EINVAL,
-                            "[maneuver] type = %s is not a manoeuvre of the crawler: use straight, pivot, "
-                            "unilateral or differential", tm_maneuver_name(man->type));
+    } else {
+        return tm_error_set(err, TM_EINVAL, "[maneuver] type = %s is not a manoeuvre of the crawler", man->maneuver);
     }
     double inner = k * w, outer = w;
-    if (man->type == TM_MANEUVER_STRAIGHT) {
+    if (straight) {
         cmd->omega_left = cmd->omega_right = w;
     } else if (d > 0) {
         cmd->omega_left = inner;
@@ -270,7 +257,7 @@ static tm_status crawler_command(const void *vp, const tm_maneuver *man, tm_comm
         cmd->t_full = 3.0;
     }
     cmd->speed = r * w * (1.0 + k) / 2.0;
-    if (man->type == TM_MANEUVER_STRAIGHT) {
+    if (straight) {
         cmd->kin_radius = INFINITY;
         cmd->kin_yaw_rate = 0.0;
     } else {
@@ -415,11 +402,17 @@ static int crawler_rhs(const void *vp, const tm_env *env, double t, const double
 }
 
 enum { X_OMEGA_L, X_OMEGA_R, X_STEER_M, X_STEER_M_TH, X_F_OUTER_TH, X_TURN_M, X_FU_L, X_FU_R, X_COUNT };
-static const char *const crawler_cols[X_COUNT] = {
-    "omega_left_radps", "omega_right_radps", "steer_moment_Nm", "steer_moment_theory_Nm",
-    "drive_force_outer_theory_N", "turning_moment_Nm", "drive_force_left_N", "drive_force_right_N"};
+static const tm_channel_def crawler_cols[X_COUNT] = {
+    {"omega_left_radps", "rad/s", "left sprocket speed"},
+    {"omega_right_radps", "rad/s", "right sprocket speed"},
+    {"steer_moment_Nm", "N m", "steering resistance moment of the lateral ground forces"},
+    {"steer_moment_theory_Nm", "N m", "steering resistance moment of [C]'s formula, G L mu / 8"},
+    {"drive_force_outer_theory_N", "N", "outer track drive force of [C]'s formula"},
+    {"turning_moment_Nm", "N m", "turning moment of the drive forces"},
+    {"drive_force_left_N", "N", "drive force of the left track"},
+    {"drive_force_right_N", "N", "drive force of the right track"}};
 
-static const char *const *crawler_columns(const void *vp, size_t *n)
+static const tm_channel_def *crawler_columns(const void *vp, size_t *n)
 {
     (void)vp;
     *n = X_COUNT;
@@ -552,4 +545,5 @@ const tm_vehicle_ops tm_crawler_ops = {
     NULL, /* no text keys */
     NULL,
     TM_VF_SKID | TM_VF_RIDE,
+    (1u << TM_MODE_STRAIGHT) | (1u << TM_MODE_SIDE_RATIO),
 };

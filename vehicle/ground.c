@@ -26,7 +26,10 @@
  */
 #include "terramc/vehicle.h"
 
+#include <stddef.h>
+
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #ifndef M_PI
@@ -106,7 +109,31 @@ static double rigid_shear(const void *g, const tm_contact *c, double normal, dou
     return r->mu * normal * (1.0 - exp(-fabs(j) / r->K));
 }
 
-const tm_ground_ops tm_ground_rigid_ops = {"rigid", rigid_normal, rigid_shear};
+static double rigid_mu_max(const void *g, double b, double l, double W)
+{
+    (void)b, (void)l, (void)W;
+    return ((const tm_rigid_ground *)g)->mu;
+}
+
+static tm_status rigid_preset(const char *name, void *g)
+{
+    (void)name;
+    tm_rigid_ground *r = g;
+    r->mu = 0.7;   /* [T] Table 2 maximum friction coefficient */
+    r->K = 0.005;  /* assumed: shear deformation of a rubber track pad on hard ground */
+    return TM_OK;
+}
+
+static const tm_param_def RIGID_PARAMS[] = {
+    {"mu", "-", 0.0, 5.0, "published [T] Table 2: 0.7", offsetof(tm_rigid_ground, mu), 0, TM_PARAM_PER_TRIAL},
+    {"K", "m", 0.0, 10.0, "assumed: 0.005 (rubber pad on hard ground)", offsetof(tm_rigid_ground, K), 0,
+     TM_PARAM_LO_OPEN | TM_PARAM_PER_TRIAL},
+};
+
+const tm_ground_ops tm_ground_rigid_ops = {
+    "rigid", TM_GC_RIGID | TM_GC_FRICTION, sizeof(tm_rigid_ground), RIGID_PARAMS,
+    sizeof RIGID_PARAMS / sizeof RIGID_PARAMS[0], NULL, NULL, NULL, rigid_preset, NULL,
+    rigid_normal, rigid_shear, rigid_mu_max};
 
 /* ------------------------------------------------------------------ soil */
 
@@ -142,4 +169,67 @@ static double soil_shear(const void *g, const tm_contact *c, double normal, doub
     return (s->c * c->area + normal * tan(s->phi)) * (1.0 - exp(-fabs(j) / s->K));
 }
 
-const tm_ground_ops tm_ground_soil_ops = {"soft", soil_normal, soil_shear};
+/* [C] eq. 4.4 at full shear displacement: the Mohr–Coulomb limit of a plate b x l carrying W. */
+static double soil_mu_max(const void *g, double b, double l, double W)
+{
+    const tm_soil *s = g;
+    return (s->c * b * l + W * tan(s->phi)) / W;
+}
+
+static const char *const SOIL_PRESETS[] = {"sandy_loam", "clayey_soil", "custom", NULL};
+
+static tm_status soil_preset(const char *name, void *g)
+{
+    tm_soil *s = g;
+    if (name && !strcmp(name, "custom")) {
+        tm_soil_preset("sandy_loam", s); /* unloading values; the rest must be given */
+        snprintf(s->name, sizeof s->name, "custom");
+        return TM_OK;
+    }
+    return tm_soil_preset(name, s);
+}
+
+static const char *const *soil_required(const char *preset)
+{
+    static const char *const need[] = {"n", "kc", "kphi", "c", "phi_deg", "K", NULL};
+    return preset && !strcmp(preset, "custom") ? need : NULL;
+}
+
+#define S(f) offsetof(tm_soil, f)
+static const tm_param_def SOIL_PARAMS[] = {
+    {"n", "-", 0.0, 5.0, "preset ([W] tables)", S(n), 0, TM_PARAM_LO_OPEN | TM_PARAM_PER_TRIAL},
+    {"kc", "N/m^(n+1)", -1e9, 1e9, "preset ([W] tables)", S(kc), 0, TM_PARAM_PER_TRIAL},
+    {"kphi", "N/m^(n+2)", 0.0, 1e12, "preset ([W] tables)", S(kphi), 0, TM_PARAM_PER_TRIAL},
+    {"c", "Pa", 0.0, 1e7, "preset ([W] tables)", S(c), 0, TM_PARAM_PER_TRIAL},
+    {"phi_deg", "deg", 0.0, 89.0, "preset ([W] tables)", S(phi), 0, TM_PARAM_DEG | TM_PARAM_PER_TRIAL},
+    {"K", "m", 0.0, 10.0, "typical 0.025 m ([W])", S(K), 0, TM_PARAM_LO_OPEN | TM_PARAM_PER_TRIAL},
+    {"k0", "Pa/m", 0.0, 1e12, "assumed 0 (docs/vehicles.md)", S(k0), 0, TM_PARAM_PER_TRIAL},
+    {"Au", "Pa/m^2", 0.0, 1e15, "assumed 5e8 (docs/vehicles.md)", S(Au), 0, TM_PARAM_PER_TRIAL},
+};
+#undef S
+
+const tm_ground_ops tm_ground_soil_ops = {
+    "soft", TM_GC_DEFORMABLE, sizeof(tm_soil), SOIL_PARAMS, sizeof SOIL_PARAMS / sizeof SOIL_PARAMS[0],
+    "soil", SOIL_PRESETS, "sandy_loam", soil_preset, soil_required, soil_normal, soil_shear, soil_mu_max};
+
+/* ------------------------------------------------------------------ registry */
+
+static const tm_ground_ops *const GROUNDS[] = {&tm_ground_rigid_ops, &tm_ground_soil_ops};
+
+const tm_ground_ops *tm_ground_at(size_t i)
+{
+    return i < sizeof GROUNDS / sizeof GROUNDS[0] ? GROUNDS[i] : NULL;
+}
+
+const tm_ground_ops *tm_ground_find(const char *name)
+{
+    for (size_t i = 0; name && tm_ground_at(i); i++)
+        if (!strcmp(GROUNDS[i]->name, name))
+            return GROUNDS[i];
+    return NULL;
+}
+
+const char *tm_ground_names(void)
+{
+    return "rigid, soft";
+}

@@ -95,7 +95,7 @@ typedef struct loader_params {
     double Fz0;             /* nominal wheel load m g / 4 [N] */
 } loader_params;
 
-#define P(f) offsetof(loader_params, f)
+#define P(f) offsetof(loader_params, f), 0, 0 /* offset, no scale, no flags */
 static const tm_param_def loader_table[] = {
     {"mass", "kg", 100.0, 1e5, "published [L]: 3600 kg", P(mass)},
     {"Iz", "kg m^2", 1.0, 1e6, "assumed: m (2.8^2 + 1.5^2)/12 (box 2.8 m x 1.5 m)", P(Iz)},
@@ -295,24 +295,21 @@ static double kinematic_radius(double B, double k)
 
 /* Commands: straight (both sides +w), unilateral (inner stopped), pivot (inner -w), and
  * differential (inner k w, k = speed_ratio); w = drive_omega or speed / r. */
-static tm_status loader_command(const void *vp, const tm_maneuver *man, tm_command *cmd, tm_error *err)
+static tm_status loader_command(const void *vp, const tm_drive_request *man, tm_command *cmd, tm_error *err)
 {
     const loader_params *p = vp;
     double r = p->tyre_radius, B = p->tread;
     double w = man->drive_omega > 0.0 ? man->drive_omega : man->speed / r;
+    int straight = man->mode == TM_MODE_STRAIGHT;
     double k;
-    switch (man->type) {
-    case TM_MANEUVER_STRAIGHT: k = 1.0; break;
-    case TM_MANEUVER_UNILATERAL: k = 0.0; break;
-    case TM_MANEUVER_PIVOT: k = -1.0; break;
-    case TM_MANEUVER_DIFFERENTIAL:
-        k = man->speed_ratio;
-        if (!(k >= -1.0 && k < 1.0))
+    if (straight) {
+        k = 1.0;
+    } else if (man->mode == TM_MODE_SIDE_RATIO) {
+        k = man->side_ratio; /* unilateral 0, pivot -1, differential speed_ratio */
+        if (man->ratio_given && !(k >= -1.0 && k < 1.0))
             return tm_error_set(err, TM_EINVAL, "[maneuver] speed_ratio = %g is out of range: valid range [-1, 1)", k);
-        break;
-    default:
-        return tm_error_set(err, TM_EINVAL, "[maneuver] type = %s is not a manoeuvre of the loader: use straight, unilateral, pivot or differential",
-                            tm_maneuver_name(man->type));
+    } else {
+        return tm_error_set(err, TM_EINVAL, "[maneuver] type = %s is not a manoeuvre of the loader", man->maneuver);
     }
     double wmax = max_wheel_speed(p);
     if (w > wmax * (1.0 + 1e-12))
@@ -321,7 +318,7 @@ static tm_status loader_command(const void *vp, const tm_maneuver *man, tm_comma
                             "at most %.4g rad/s (%.4g m/s) with pump_ml = %g at engine_rpm = %g and motor_displacement_ml = %g",
                             w, w * r, wmax, wmax * r, p->pump_ml, p->engine_rpm, p->motor_displacement_ml);
     int d = man->direction >= 0 ? 1 : -1;
-    if (man->type == TM_MANEUVER_STRAIGHT) {
+    if (straight) {
         cmd->omega_left = cmd->omega_right = w;
         cmd->kin_radius = INFINITY;
         cmd->kin_yaw_rate = 0.0;
@@ -383,7 +380,7 @@ static int loader_eval(const loader_params *p, const tm_env *env, double t, cons
     double omd[2] = {lrate * env->cmd.omega_left, lrate * env->cmd.omega_right};
     ev->omega[0] = om[0];
     ev->omega[1] = om[1];
-    int soil = env->ground == &tm_ground_soil_ops;
+    int soil = (env->ground->caps & TM_GC_DEFORMABLE) != 0;
     int ne = soil ? (int)p->elements : 1;
     double le = soil ? p->patch_length / ne : p->patch_length;
     tm_contact tc = {p->tyre_width * le, p->tyre_width, p->tyre_stiffness / ne, p->tyre_damping / ne};
@@ -490,12 +487,21 @@ static int loader_rhs(const void *vp, const tm_env *env, double t, const double 
     return loader_eval(vp, env, t, y, ydot, NULL);
 }
 
-static const char *const LOADER_COLUMNS[] = {
-    "torque_fl_Nm", "torque_rl_Nm", "torque_fr_Nm", "torque_rr_Nm",
-    "fz_fl_N", "fz_rl_N", "fz_fr_N", "fz_rr_N",
-    "omega_left_radps", "omega_right_radps", "pressure_left_Pa", "pressure_right_Pa"};
+static const tm_channel_def LOADER_COLUMNS[] = {
+    {"torque_fl_Nm", "N m", "drive torque of the front left wheel"},
+    {"torque_rl_Nm", "N m", "drive torque of the rear left wheel"},
+    {"torque_fr_Nm", "N m", "drive torque of the front right wheel"},
+    {"torque_rr_Nm", "N m", "drive torque of the rear right wheel"},
+    {"fz_fl_N", "N", "normal load of the front left wheel"},
+    {"fz_rl_N", "N", "normal load of the rear left wheel"},
+    {"fz_fr_N", "N", "normal load of the front right wheel"},
+    {"fz_rr_N", "N", "normal load of the rear right wheel"},
+    {"omega_left_radps", "rad/s", "left wheel speed (imposed by the drive)"},
+    {"omega_right_radps", "rad/s", "right wheel speed (imposed by the drive)"},
+    {"pressure_left_Pa", "Pa", "hydrostatic pressure difference of the left side"},
+    {"pressure_right_Pa", "Pa", "hydrostatic pressure difference of the right side"}};
 
-static const char *const *loader_columns(const void *vp, size_t *n)
+static const tm_channel_def *loader_columns(const void *vp, size_t *n)
 {
     (void)vp;
     *n = sizeof LOADER_COLUMNS / sizeof *LOADER_COLUMNS;
@@ -629,4 +635,5 @@ const tm_vehicle_ops tm_loader_ops = {
     NULL, /* no text keys */
     loader_configure,
     TM_VF_SKID | TM_VF_HYDRO | TM_VF_RIDE,
+    (1u << TM_MODE_STRAIGHT) | (1u << TM_MODE_SIDE_RATIO),
 };

@@ -22,18 +22,18 @@ static void add_num(cJSON *o, const char *k, double v)
 
 static cJSON *metrics_json(const tm_trial_setup *setup, uint64_t seed, const tm_trial_result *r)
 {
-    const tm_maneuver *m = tm_trial_setup_maneuver(setup);
+    const tm_maneuver_ops *m = tm_trial_setup_maneuver(setup);
     cJSON *j = cJSON_CreateObject();
-    cJSON_AddStringToObject(j, "maneuver", tm_maneuver_name(m->type));
+    cJSON_AddStringToObject(j, "maneuver", m->name);
     cJSON_AddStringToObject(j, "vehicle", tm_trial_setup_vehicle_name(setup));
     cJSON_AddStringToObject(j, "status", r->status == TM_OK ? "ok" : "failed");
     cJSON_AddStringToObject(j, "message", r->message);
     cJSON_AddNumberToObject(j, "seed", (double)seed);
     cJSON *mo = cJSON_AddObjectToObject(j, "metrics");
-    for (int i = 0; i < TM_M_COUNT; i++)
+    for (size_t i = 0; i < tm_trial_setup_result_count(setup); i++)
         if (isfinite(r->metric[i]))
-            cJSON_AddNumberToObject(mo, tm_metric_name(i), r->metric[i]);
-    if (tm_maneuver_is_turn(m->type)) {
+            cJSON_AddNumberToObject(mo, tm_trial_setup_result_metric(setup, i)->name, r->metric[i]);
+    if (m->flags & TM_MAN_CIRCLES) {
         cJSON *ra = cJSON_AddArrayToObject(mo, "radius_m");
         for (size_t i = 0; i < r->n_radius; i++)
             cJSON_AddItemToArray(ra, cJSON_CreateNumber(r->radius[i]));
@@ -58,7 +58,7 @@ tm_status tm_trial_write_trajectory(const tm_trial_setup *setup, const char *pat
         return st;
     size_t nc = tm_trial_setup_ncolumns(setup);
     for (size_t c = 0; c < nc; c++)
-        fprintf(f.fp, "%s%s", c ? "," : "", tm_trial_setup_column(setup, c));
+        fprintf(f.fp, "%s%s", c ? "," : "", tm_trial_setup_channel(setup, c)->name);
     fputc('\n', f.fp);
     for (size_t i = 0; i < nrec; i++) {
         for (size_t c = 0; c < nc; c++)

@@ -106,7 +106,7 @@ typedef struct tractor_params {
     double d1;                       /* rear CG ahead of A (negative: behind) m */
 } tractor_params;
 
-#define P(f) offsetof(tractor_params, f)
+#define P(f) offsetof(tractor_params, f), 0, 0 /* offset, no scale, no flags */
 static const tm_param_def tractor_table[] = {
     {"m_rear", "kg", 1.0, 1e6, "published [T]: rear body 1359.4 kg", P(m_rear)},
     {"m_front", "kg", 1.0, 1e6, "published [T]: front body 632.8 kg", P(m_front)},
@@ -292,30 +292,29 @@ double tm_tractor_centre_angle(const void *vp, double inner, double phi)
 /* Commands of the tractor's manoeuvres: straight (no steering), turn_front (the inner
  * front wheel at its largest angle) and turn_articulated (plus the largest articulation),
  * all ramped in over ramp_time; the centre wheel angle follows from the Ackermann geometry. */
-static tm_status tractor_command(const void *vp, const tm_maneuver *man, tm_command *cmd, tm_error *err)
+static tm_status tractor_command(const void *vp, const tm_drive_request *req, tm_command *cmd, tm_error *err)
 {
     double smax, amax;
     tm_tractor_limits(vp, &smax, &amax);
-    int d = man->direction;
+    int d = req->direction;
     cmd->shape = TM_SHAPE_STEP;
     cmd->t_on = 0.0;
-    cmd->t_full = man->ramp_time;
-    switch (man->type) {
-    case TM_MANEUVER_STRAIGHT:
+    cmd->t_full = req->ramp_time;
+    switch (req->mode) {
+    case TM_MODE_STRAIGHT:
         break;
-    case TM_MANEUVER_TURN_FRONT:
+    case TM_MODE_FRONT_MAX:
         cmd->steer = d * fabs(tm_tractor_centre_angle(vp, smax, 0.0));
         break;
-    case TM_MANEUVER_TURN_ARTICULATED:
+    case TM_MODE_ARTICULATED_MAX:
         cmd->articulation = d * amax;
         cmd->steer = d * fabs(tm_tractor_centre_angle(vp, smax, amax));
         break;
     default:
-        return tm_error_set(err, TM_EINVAL, "[maneuver] type = %s is not a manoeuvre of the tractor: use straight, turn_front or turn_articulated",
-                            tm_maneuver_name(man->type));
+        return tm_error_set(err, TM_EINVAL, "[maneuver] type = %s is not a manoeuvre of the tractor", req->maneuver);
     }
     cmd->kin_radius = tm_tractor_kinematic_radius(vp, cmd->steer, cmd->articulation);
-    cmd->kin_yaw_rate = isfinite(cmd->kin_radius) ? d * man->speed / cmd->kin_radius : 0.0;
+    cmd->kin_yaw_rate = isfinite(cmd->kin_radius) ? d * req->speed / cmd->kin_radius : 0.0;
     return TM_OK;
 }
 
@@ -519,7 +518,7 @@ static int tractor_eval(const tractor_params *p, const tm_env *env, double t, co
     SUNDlsMat_denseGETRS(cols, 6, piv, b);
 
     /* ---- drive: PI on the mean sprocket speed, open differential */
-    double wcmd = env->cmd.speed / r;
+    double wcmd = tm_command_speed(&env->cmd, t) / r;
     double err = wcmd - 0.5 * (y[S_WL] + y[S_WR]);
     double Ttot = p->drive_kp * err + p->drive_ki * y[S_INT];
     double Tmax = 2.0 * p->drive_torque_max;
@@ -595,7 +594,7 @@ static void tractor_outputs(const void *vp, const tm_env *env, double t, const d
             o->slip_right = sl;
     }
     /* drive torque per sprocket (open differential: equal halves of the PI output) */
-    double err = env->cmd.speed / p->sprocket_radius - 0.5 * (y[S_WL] + y[S_WR]);
+    double err = tm_command_speed(&env->cmd, t) / p->sprocket_radius - 0.5 * (y[S_WL] + y[S_WR]);
     double Tmax = 2.0 * p->drive_torque_max;
     double Ts = 0.5 * Tmax * tanh((p->drive_kp * err + p->drive_ki * y[S_INT]) / Tmax);
     o->torque_left = o->torque_right = Ts;
@@ -704,5 +703,6 @@ const tm_vehicle_ops tm_tractor_ops = {
     NULL, /* no text keys */
     NULL,
     TM_VF_RIDE,
+    (1u << TM_MODE_STRAIGHT) | (1u << TM_MODE_FRONT_MAX) | (1u << TM_MODE_ARTICULATED_MAX),
 };
 

@@ -1,24 +1,24 @@
 /*
  * trial.c — one trial: a seeded road, a ground model, a vehicle and a manoeuvre, integrated
- * with SUNDIALS CVODE, reduced to the metrics of SPEC §4 and §5.
+ * with SUNDIALS CVODE, reduced to the manoeuvre's metrics (docs/vehicles.md §4, §5).
  *
+ * The trial knows no model, ground or manoeuvre: each is an ops table found by name in its
+ * registry (tm_vehicle_find, tm_ground_find, tm_maneuver_find) with its own parameter table.
  * Set-up (once per study): the configuration's [road], [ground], [vehicle], [maneuver] and
- * [solver] sections are parsed and validated (every message names file:line, the key and
- * the valid range), the vehicle's derived parameters computed and the 2-D road field
- * planned (plan once, generate many).
+ * [solver] sections are parsed and validated against those tables (every message names
+ * file:line, the key and the valid range), the vehicle's derived parameters computed, the
+ * manoeuvre's commands derived and its start pose and road needs checked, and the 2-D road
+ * field planned (plan once, generate many).
  * Work (once per worker): one SUNContext, one CVODE memory with its dense matrix and linear
  * solver (or fixed-point iteration for Adams), the road field buffers and the sample
  * arrays; every trial re-uses them through CVodeReInit.
  * Run: the field for (seed, trial) is generated, the vehicle starts at rest-equilibrium at
  * the manoeuvre's pose, CVODE integrates in CV_NORMAL mode to every output time (its dense
- * output interpolates; derivatives from CVodeGetDky), and a root function ends the run:
- *   straight: the reference point has advanced `distance` along the line;
- *   turns:    the heading has turned `turns` full turns plus 0.3 of a turn (so that the
- *             last half-turn extremum, at turns + 1/4, lies inside the record).
- * The vehicle interface requires y[0], y[1], y[2] to be the reference point's x, y and the
- * reference body's heading (used by the root functions).
+ * output interpolates; derivatives from CVodeGetDky), and the manoeuvre's stop function,
+ * a CVODE root, ends the run. The vehicle interface requires y[0], y[1], y[2] to be the
+ * reference point's x, y and the reference body's heading (used by the stop functions).
  */
-#include "terramc/vehicle.h"
+#include "vehicle_internal.h"
 
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
@@ -47,18 +47,21 @@ struct tm_trial_setup {
     uint64_t seed;
     tm_field_plan *plan;
     const tm_ground_ops *ground;
-    tm_rigid_ground rigid;
-    tm_soil soil;
+    double ground_params[TM_GROUND_PARAMS_MAX / sizeof(double)];
     const tm_vehicle_ops *ops;
     double params[MAX_PARAMS_BYTES / sizeof(double)]; /* the model's parameter struct */
-    tm_maneuver man;
+    const tm_maneuver_ops *man;
+    double man_params[TM_MANEUVER_PARAMS_MAX / sizeof(double)]; /* the manoeuvre's */
     tm_solver_opts solver;
     tm_command cmd;             /* derived commands (with the kinematic radius / yaw rate) */
-    double x0, y0;              /* start pose of the reference point */
-    double t_end;               /* ramp_steer: end of the run [s] */
+    tm_start start;             /* start pose, road needs, duration */
     char vehicle_name[32];
     size_t n_extra;             /* the vehicle's extra trajectory columns */
-    const char *const *extra_names;
+    const tm_channel_def *extra;
+    const tm_metric_def *result[TM_METRIC_MAX]; /* what a trial computes (metrics.json) */
+    size_t n_result;
+    size_t study[TM_METRIC_MAX]; /* the study list: indices into result */
+    size_t n_study;
 };
 
 /* ================================================================ parsing helpers */
@@ -69,50 +72,14 @@ typedef struct parse_ctx {
     tm_status st;
 } parse_ctx;
 
-/* A number for section.key in [lo, hi]; missing: *out keeps its default. */
-static int get_num(parse_ctx *pc, const char *sec, const char *key, double lo, double hi,
-                   const char *unit, double *out)
+/* A number for section.key (the road's and the solver's own keys) checked against def. */
+static void get_param(parse_ctx *pc, const char *sec, const tm_param_def *def, double *out)
 {
     if (pc->st != TM_OK)
-        return -1;
-    const char *where = NULL;
-    const char *v = tm_config_get(pc->cfg, sec, key, &where);
-    if (!v)
-        return 0;
-    char *end;
-    errno = 0;
-    double x = strtod(v, &end);
-    while (*end && isspace((unsigned char)*end))
-        end++;
-    if (end == v || *end || errno == ERANGE || !isfinite(x)) {
-        pc->st = tm_error_set(pc->err, TM_EINVAL, "%s: [%s] %s = '%s' is not a number (valid range [%g, %g] %s)",
-                              where, sec, key, v, lo, hi, unit);
-        return -1;
-    }
-    if (x < lo || x > hi) {
-        pc->st = tm_error_set(pc->err, TM_EINVAL, "%s: [%s] %s = %g %s is out of range: valid range [%g, %g] %s",
-                              where, sec, key, x, unit, lo, hi, unit);
-        return -1;
-    }
-    *out = x;
-    return 1;
-}
-
-/* Positive-only helper for "> 0" style ranges (lo exclusive). */
-static int get_pos(parse_ctx *pc, const char *sec, const char *key, double hi, const char *unit, double *out)
-{
-    double v = *out;
-    int r = get_num(pc, sec, key, -INFINITY, hi, unit, &v);
-    if (r == 1 && !(v > 0.0)) {
-        const char *where = NULL;
-        tm_config_get(pc->cfg, sec, key, &where);
-        pc->st = tm_error_set(pc->err, TM_EINVAL, "%s: [%s] %s = %g %s is out of range: it must be > 0 (at most %g)",
-                              where, sec, key, v, unit, hi);
-        return -1;
-    }
-    if (r == 1)
-        *out = v;
-    return r;
+        return;
+    tm_param_def d = *def;
+    d.offset = 0;
+    pc->st = vi_params_parse(pc->cfg, sec, &d, 1, out, pc->err);
 }
 
 static const char *get_word(parse_ctx *pc, const char *sec, const char *key, const char *def,
@@ -137,102 +104,112 @@ static const char *get_word(parse_ctx *pc, const char *sec, const char *key, con
     return def;
 }
 
-/* The [maneuver] numbers a Monte Carlo trial may vary besides speed, heading and offset
- * (the model's commands are derived again): one range for the set-up and the draws. */
-typedef struct man_key {
-    const char *key;
-    size_t offset;      /* of the double in tm_maneuver */
-    double lo, hi;      /* valid range in the key's unit */
-    int positive;       /* > 0 (lo exclusive) */
-    double scale;       /* field = value * scale */
-    const char *unit;
-} man_key;
+/* The keys of [road] and [solver] (the trial's own sections). */
+static const char *const ROAD_KEYS[] = {"class", "gd0", "waviness", "band", "length", "width", "dx", "dy", "seed", NULL};
+static const char *const SOLVER_KEYS[] = {"rtol", "atol", "method", "max_time", "output_hz", "max_steps", NULL};
 
-static const man_key MAN_KEYS[] = {
-    {"drive_omega", offsetof(tm_maneuver, drive_omega), 0.0, 200.0, 0, 1.0, "rad/s"},
-    {"speed_ratio", offsetof(tm_maneuver, speed_ratio), -1.0, 0.999, 0, 1.0, "-"},
-    {"sw_angle_deg", offsetof(tm_maneuver, sw_angle), 0.0, 1080.0, 1, M_PI / 180.0, "deg"},
-};
+/* Is key one of a table's, or of a NULL-terminated word list? */
+static int in_table(const tm_param_def *d, size_t n, const char *key)
+{
+    return vi_params_find(d, n, key) != NULL;
+}
+
+static int in_words(const char *const *w, const char *key)
+{
+    for (size_t i = 0; w && w[i]; i++)
+        if (!strcmp(w[i], key))
+            return 1;
+    return 0;
+}
+
+/* Append word to a ", "-separated list unless it is there already. */
+static void list_add(char *list, size_t len, const char *word)
+{
+    size_t wl = strlen(word);
+    for (const char *p = list; (p = strstr(p, word)); p += wl)
+        if ((p == list || p[-1] == ' ') && (p[wl] == ',' || p[wl] == '\0'))
+            return;
+    size_t used = strlen(list);
+    snprintf(list + used, len - used, "%s%s", used ? ", " : "", word);
+}
+
+/* The [ground] keys of every registered ground, or the [maneuver] keys of every manoeuvre. */
+static void known_list(const char *sec, char *list, size_t len)
+{
+    list[0] = '\0';
+    if (!strcmp(sec, "ground")) {
+        list_add(list, len, "model");
+        for (size_t g = 0; tm_ground_at(g); g++) {
+            const tm_ground_ops *o = tm_ground_at(g);
+            if (o->preset_key)
+                list_add(list, len, o->preset_key);
+            for (size_t k = 0; k < o->n_params; k++)
+                list_add(list, len, o->params[k].key);
+        }
+        return;
+    }
+    list_add(list, len, "type");
+    for (size_t m = 0; tm_maneuver_at(m); m++) {
+        const tm_maneuver_ops *o = tm_maneuver_at(m);
+        for (size_t k = 0; k < o->n_keys; k++)
+            list_add(list, len, o->keys[k].key);
+        for (size_t k = 0; o->text_keys && o->text_keys[k]; k++)
+            list_add(list, len, o->text_keys[k]);
+    }
+}
+
+static int known_key(const char *sec, const char *key)
+{
+    char list[1024];
+    known_list(sec, list, sizeof list);
+    char tmp[1024];
+    snprintf(tmp, sizeof tmp, "%s", list);
+    for (char *t = strtok(tmp, ", "); t; t = strtok(NULL, ", "))
+        if (!strcmp(t, key))
+            return 1;
+    return 0;
+}
 
 /* Every entry must be a known section and key. */
 static tm_status check_keys(const tm_config *cfg, const tm_vehicle_ops *ops, tm_error *err)
 {
-    static const char *road[] = {"class", "gd0", "waviness", "band", "length", "width", "dx", "dy", "seed", NULL};
-    static const char *ground[] = {"model", "soil", "mu", "K", "n", "kc", "kphi", "c", "phi_deg", "k0", "Au", NULL};
-    static const char *maneuver[] = {"type", "speed", "distance", "turns", "initial_heading_deg",
-                                     "lateral_offset", "direction", "start_x", "ramp_time",
-                                     "step_start", "step_end", "drive_omega", "speed_ratio",
-                                     "sw_angle_deg", "sw_rate_degps", "hold_time", "steer_start",
-                                     "settle_time", NULL};
-    static const char *solver[] = {"rtol", "atol", "method", "max_time", "output_hz", "max_steps", NULL};
     size_t npar = 0;
     const tm_param_def *defs = ops->param_table(&npar);
     for (size_t i = 0; i < tm_config_count(cfg); i++) {
         const char *sec, *key, *where;
         tm_config_entry(cfg, i, &sec, &key, NULL, &where);
-        const char **known = NULL;
-        if (!strcmp(sec, "road"))
-            known = road;
-        else if (!strcmp(sec, "ground"))
-            known = ground;
-        else if (!strcmp(sec, "maneuver"))
-            known = maneuver;
-        else if (!strcmp(sec, "solver"))
-            known = solver;
-        else if (!strcmp(sec, "study"))
-            continue; /* the Monte Carlo engine's */
-        else if (!strcmp(sec, "vehicle")) {
-            if (!strcmp(key, "file") || !strcmp(key, "model"))
-                continue;
-            int ok = 0;
-            for (size_t k = 0; k < npar; k++)
-                if (!strcmp(defs[k].key, key))
-                    ok = 1;
-            for (size_t k = 0; ops->text_keys && ops->text_keys[k]; k++)
-                if (!strcmp(ops->text_keys[k], key))
-                    ok = 1;
+        char list[1024] = "";
+        int ok;
+        if (!strcmp(sec, "road") || !strcmp(sec, "solver")) {
+            const char *const *w = !strcmp(sec, "road") ? ROAD_KEYS : SOLVER_KEYS;
+            ok = in_words(w, key);
+            for (size_t k = 0; !ok && w[k]; k++)
+                list_add(list, sizeof list, w[k]);
+        } else if (!strcmp(sec, "ground") || !strcmp(sec, "maneuver")) {
+            ok = known_key(sec, key);
             if (!ok)
-                return tm_error_set(err, TM_EINVAL, "%s: unknown key '%s' in [vehicle] for model %s (see docs/vehicles.md for its parameters)",
-                                    where, key, ops->name);
-            continue;
+                known_list(sec, list, sizeof list);
+        } else if (!strcmp(sec, "study")) {
+            continue; /* the Monte Carlo engine's */
+        } else if (!strcmp(sec, "vehicle")) {
+            if (!strcmp(key, "file") || !strcmp(key, "model") || in_table(defs, npar, key) || in_words(ops->text_keys, key))
+                continue;
+            return tm_error_set(err, TM_EINVAL, "%s: unknown key '%s' in [vehicle] for model %s (see docs/vehicles.md for its parameters)",
+                                where, key, ops->name);
         } else {
             return tm_error_set(err, TM_EINVAL, "%s: unknown section [%s]: valid sections are [road], [ground], [vehicle], [maneuver], [solver], [study]",
                                 where, sec);
         }
-        int ok = 0;
-        for (size_t k = 0; known[k]; k++)
-            if (!strcmp(known[k], key))
-                ok = 1;
-        if (!ok) {
-            char list[512] = "";
-            for (size_t k = 0; known[k]; k++) {
-                strncat(list, k ? ", " : "", sizeof list - strlen(list) - 1);
-                strncat(list, known[k], sizeof list - strlen(list) - 1);
-            }
-            return tm_error_set(err, TM_EINVAL, "%s: unknown key '%s' in [%s]: known keys are %s", where,
-                                key, sec, list);
-        }
+        if (!ok)
+            return tm_error_set(err, TM_EINVAL, "%s: unknown key '%s' in [%s]: known keys are %s", where, key, sec, list);
     }
     return TM_OK;
 }
 
-/* ================================================================ set-up */
+/* ================================================================ command profiles */
 
-static const char *const MANEUVERS[] = {"straight", "turn_front", "turn_articulated", "unilateral",
-                                        "pivot", "differential", "ramp_steer", NULL};
-
-const char *tm_maneuver_name(tm_maneuver_type t)
-{
-    return (int)t >= 0 && t < TM_MANEUVER_COUNT ? MANEUVERS[t] : NULL;
-}
-
-int tm_maneuver_is_turn(tm_maneuver_type t)
-{
-    return t != TM_MANEUVER_STRAIGHT && t != TM_MANEUVER_RAMP_STEER && (int)t >= 0 && t < TM_MANEUVER_COUNT;
-}
-
-/* Smooth cubic STEP of SPEC §3.3 (the multibody STEP function): 0 at u <= 0, 1 at u >= 1,
- * u^2 (3 - 2u) between; *rate gets its derivative with respect to u. */
+/* Smooth cubic STEP ([C] §3: the multibody STEP function, docs/vehicles.md §9): 0 at u <= 0,
+ * 1 at u >= 1, u^2 (3 - 2u) between; *rate gets its derivative with respect to u. */
 static double cubic_step(double u, double *rate)
 {
     if (u <= 0.0 || u >= 1.0) {
@@ -272,6 +249,15 @@ double tm_command_level(const tm_command *c, double t, double *rate)
     return up - down;
 }
 
+double tm_command_speed(const tm_command *c, double t)
+{
+    if (!(c->speed_rate > 0.0) || t <= c->t_speed)
+        return c->speed;
+    return fmin(c->speed + c->speed_rate * (t - c->t_speed), c->speed_max);
+}
+
+/* ================================================================ set-up */
+
 void tm_trial_setup_free(tm_trial_setup *s)
 {
     if (!s)
@@ -280,80 +266,120 @@ void tm_trial_setup_free(tm_trial_setup *s)
     free(s);
 }
 
-const tm_maneuver *tm_trial_setup_maneuver(const tm_trial_setup *s) { return &s->man; }
+const tm_maneuver_ops *tm_trial_setup_maneuver(const tm_trial_setup *s) { return s->man; }
+const tm_vehicle_ops *tm_trial_setup_vehicle(const tm_trial_setup *s) { return s->ops; }
 const char *tm_trial_setup_vehicle_name(const tm_trial_setup *s) { return s->vehicle_name; }
 uint64_t tm_trial_setup_seed(const tm_trial_setup *s) { return s->seed; }
 
-/* Parse the vehicle parameters of the model's table from [vehicle]. */
-static void parse_vehicle(parse_ctx *pc, const tm_vehicle_ops *ops, void *params)
+/* [ground]: the model by name, its preset, then its parameter table. */
+static void parse_ground(parse_ctx *pc, tm_trial_setup *s)
 {
-    size_t n = 0;
-    const tm_param_def *d = ops->param_table(&n);
-    for (size_t i = 0; i < n && pc->st == TM_OK; i++) {
-        double *v = (double *)((char *)params + d[i].offset);
-        get_num(pc, "vehicle", d[i].key, d[i].lo, d[i].hi, d[i].unit, v);
-    }
-}
-
-static void parse_soil(parse_ctx *pc, tm_soil *soil)
-{
-    static const char *const soils[] = {"sandy_loam", "clayey_soil", "custom", NULL};
-    const char *name = get_word(pc, "ground", "soil", "sandy_loam", soils);
+    char names[256];
+    snprintf(names, sizeof names, "%s", tm_ground_names());
+    const char *allowed[8] = {NULL};
+    size_t k = 0;
+    for (char *t = strtok(names, ", "); t && k < 7; t = strtok(NULL, ", "))
+        allowed[k++] = t;
+    const char *gm = get_word(pc, "ground", "model", "rigid", allowed);
     if (pc->st != TM_OK)
         return;
-    if (strcmp(name, "custom") != 0)
-        tm_soil_preset(name, soil);
-    else {
-        tm_soil_preset("sandy_loam", soil); /* unloading values; the rest must be given */
-        snprintf(soil->name, sizeof soil->name, "custom");
-        static const char *const need[] = {"n", "kc", "kphi", "c", "phi_deg", "K"};
-        for (size_t i = 0; i < 6; i++)
-            if (!tm_config_get(pc->cfg, "ground", need[i], NULL)) {
-                const char *where = NULL;
-                tm_config_get(pc->cfg, "ground", "soil", &where);
-                pc->st = tm_error_set(pc->err, TM_EINVAL, "%s: [ground] soil = custom needs %s (and n, kc, kphi, c, phi_deg, K)",
-                                      where, need[i]);
-                return;
-            }
+    const tm_ground_ops *g = tm_ground_find(gm);
+    s->ground = g;
+    const char *preset = g->default_preset;
+    if (g->preset_key) {
+        preset = get_word(pc, "ground", g->preset_key, g->default_preset, g->presets);
+        if (pc->st != TM_OK)
+            return;
     }
-    double phi_deg = soil->phi * 180.0 / M_PI;
-    get_pos(pc, "ground", "n", 5.0, "-", &soil->n);
-    get_num(pc, "ground", "kc", -1e9, 1e9, "N/m^(n+1)", &soil->kc);
-    get_num(pc, "ground", "kphi", 0.0, 1e12, "N/m^(n+2)", &soil->kphi);
-    get_num(pc, "ground", "c", 0.0, 1e7, "Pa", &soil->c);
-    get_num(pc, "ground", "phi_deg", 0.0, 89.0, "deg", &phi_deg);
-    get_pos(pc, "ground", "K", 10.0, "m", &soil->K);
-    get_num(pc, "ground", "k0", 0.0, 1e12, "Pa/m", &soil->k0);
-    get_num(pc, "ground", "Au", 0.0, 1e15, "Pa/m^2", &soil->Au);
-    soil->phi = phi_deg * M_PI / 180.0;
+    g->preset(preset, s->ground_params);
+    const char *const *need = g->required ? g->required(preset) : NULL;
+    for (size_t i = 0; need && need[i]; i++)
+        if (!tm_config_get(pc->cfg, "ground", need[i], NULL)) {
+            const char *where = NULL;
+            tm_config_get(pc->cfg, "ground", g->preset_key, &where);
+            char all[256] = "";
+            for (size_t j = 0; need[j]; j++)
+                list_add(all, sizeof all, need[j]);
+            pc->st = tm_error_set(pc->err, TM_EINVAL, "%s: [ground] %s = %s needs %s (and %s)", where, g->preset_key,
+                                  preset, need[i], all);
+            return;
+        }
+    pc->st = vi_params_parse(pc->cfg, "ground", g->params, g->n_params, s->ground_params, pc->err);
 }
 
-/* Commands of the manoeuvre (the vehicle's own mapping) with the kinematic radius and yaw
- * rate; the error message is prefixed with the manoeuvre. */
-static tm_status derive(const tm_vehicle_ops *ops, const void *params, const tm_maneuver *man,
-                        tm_command *cmd, tm_error *err)
+/* [maneuver]: the manoeuvre by name, its defaults, keys and cross-checks. */
+static void parse_maneuver(parse_ctx *pc, tm_trial_setup *s)
 {
+    if (pc->st != TM_OK)
+        return;
+    const char *where = NULL;
+    const char *type = tm_config_get(pc->cfg, "maneuver", "type", &where);
+    s->man = tm_maneuver_find(type ? type : "straight");
+    if (!s->man) {
+        char list[256] = "";
+        for (size_t i = 0; tm_maneuver_at(i); i++)
+            list_add(list, sizeof list, tm_maneuver_at(i)->name);
+        pc->st = tm_error_set(pc->err, TM_EINVAL, "%s: [maneuver] type = '%s' is not valid: use one of %s", where, type, list);
+        return;
+    }
+    if (s->man->params_size > sizeof s->man_params) {
+        pc->st = tm_error_set(pc->err, TM_EINTERNAL, "manoeuvre %s: parameter block too large", s->man->name);
+        return;
+    }
+    s->man->defaults(s->man_params);
+    pc->st = vi_params_parse(pc->cfg, "maneuver", s->man->keys, s->man->n_keys, s->man_params, pc->err);
+    if (pc->st == TM_OK && s->man->configure)
+        pc->st = s->man->configure(s->man_params, pc->cfg, pc->err);
+}
+
+/* Commands of the manoeuvre: its request to the vehicle (the vehicle's own mapping, with the
+ * kinematic radius and yaw rate), then the manoeuvre's own time profile. */
+static tm_status derive(const tm_vehicle_ops *ops, const void *params, const tm_maneuver_ops *man,
+                        const void *mp, tm_command *cmd, tm_error *err)
+{
+    tm_drive_request req;
+    memset(&req, 0, sizeof req);
+    req.maneuver = man->name;
+    man->request(mp, &req);
+    if (!(ops->modes & (1u << req.mode))) {
+        char list[256];
+        tm_maneuver_names_for(ops, list, sizeof list);
+        return tm_error_set(err, TM_EINVAL, "[maneuver] type = %s is not a manoeuvre of the %s model: use %s", man->name,
+                            ops->name, list);
+    }
     memset(cmd, 0, sizeof *cmd);
-    cmd->speed = man->speed;
+    cmd->speed = req.speed;
     cmd->t_hold_end = cmd->t_off = INFINITY;
     cmd->kin_radius = INFINITY;
-    return ops->command(params, man, cmd, err);
+    tm_status st = ops->command(params, &req, cmd, err);
+    if (st == TM_OK && man->profile)
+        man->profile(mp, cmd);
+    return st;
 }
 
-/* ramp_steer: a kinematic path with curvature level(t) / R over the run, to size the road
- * (the reference point's largest forward and lateral excursion, to one side). */
-static void ramp_path(const tm_command *c, double v, double t_end, double *xmax, double *ymax)
+/* The set-up's lists of metrics: what a trial computes (the manoeuvre's, for the vehicle's
+ * features) and what a study reports. */
+static tm_status metric_lists(tm_trial_setup *s, tm_error *err)
 {
-    double x = 0.0, y = 0.0, h = 0.0, dt = 0.01;
-    *xmax = *ymax = 0.0;
-    for (double t = 0.0; t < t_end; t += dt) {
-        double k = isfinite(c->kin_radius) && c->kin_radius > 0 ? tm_command_level(c, t, NULL) / c->kin_radius : 0.0;
-        x += v * cos(h) * dt;
-        y += v * sin(h) * dt;
-        h += v * k * dt;
-        *xmax = fmax(*xmax, fabs(x));
-        *ymax = fmax(*ymax, fabs(y));
+    unsigned f = s->ops->features;
+    s->n_result = s->n_study = 0;
+    for (size_t i = 0; i < s->man->n_metrics; i++) {
+        const tm_metric_def *d = s->man->metrics[i];
+        if ((d->needs & f) != d->needs)
+            continue;
+        if (s->n_result == TM_METRIC_MAX)
+            return tm_error_set(err, TM_EINTERNAL, "manoeuvre %s: more than %d metrics", s->man->name, TM_METRIC_MAX);
+        s->result[s->n_result++] = d;
     }
+    for (size_t k = 0; s->man->study[k]; k++) {
+        const char *name = s->man->study[k];
+        if (s->man->in_study && !s->man->in_study(s->man_params, f, name))
+            continue;
+        for (size_t i = 0; i < s->n_result; i++)
+            if (!strcmp(s->result[i]->name, name))
+                s->study[s->n_study++] = i;
+    }
+    return TM_OK;
 }
 
 tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_error *err)
@@ -387,16 +413,27 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
         return st;
     }
     s->ops->defaults(s->params);
-    parse_vehicle(&pc, s->ops, s->params);
+    size_t npar = 0;
+    const tm_param_def *pdefs = s->ops->param_table(&npar);
+    pc.st = vi_params_parse(cfg, "vehicle", pdefs, npar, s->params, err);
     if (pc.st == TM_OK && s->ops->configure)
         pc.st = s->ops->configure(s->params, cfg, err);
     if (pc.st == TM_OK)
         pc.st = s->ops->prepare(s->params, err);
-    s->extra_names = s->ops->columns ? s->ops->columns(s->params, &s->n_extra) : NULL;
-    if (!s->extra_names || s->n_extra > TM_EXTRA_MAX)
+    s->extra = s->ops->columns ? s->ops->columns(s->params, &s->n_extra) : NULL;
+    if (!s->extra || s->n_extra > TM_EXTRA_MAX)
         s->n_extra = 0;
 
     /* [road] */
+    static const tm_param_def ROAD[] = {
+        {"gd0", "m^3", 0.0, 10.0, "ISO 8608 class or given", 0, 0, TM_PARAM_LO_OPEN},
+        {"waviness", "-", 0.01, 10.0, "ISO 8608: 2", 0, 0, 0},
+        {"length", "m", 0.0, 1e5, "40 m", 0, 0, TM_PARAM_LO_OPEN},
+        {"width", "m", 0.0, 1e4, "6 m", 0, 0, TM_PARAM_LO_OPEN},
+        {"dx", "m", 0.0, 10.0, "0.1 m", 0, 0, TM_PARAM_LO_OPEN},
+        {"dy", "m", 0.0, 10.0, "0.1 m", 0, 0, TM_PARAM_LO_OPEN},
+        {"seed", "-", 0.0, 9007199254740992.0, "1", 0, 0, 0},
+    };
     tm_road_spec_init(&s->road);
     s->length = 40.0;
     s->width = 6.0;
@@ -413,8 +450,8 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
         if (cls && tm_config_get(cfg, "road", "gd0", NULL) && pc.st == TM_OK)
             pc.st = tm_error_set(err, TM_EINVAL, "%s: give [road] class or gd0, not both", where);
     }
-    get_pos(&pc, "road", "gd0", 10.0, "m^3", &s->road.gd0);
-    get_num(&pc, "road", "waviness", 0.01, 10.0, "-", &s->road.waviness);
+    get_param(&pc, "road", &ROAD[0], &s->road.gd0);
+    get_param(&pc, "road", &ROAD[1], &s->road.waviness);
     if (pc.st == TM_OK) {
         const char *where = NULL;
         const char *band = tm_config_get(cfg, "road", "band", &where);
@@ -429,109 +466,43 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
             }
         }
     }
-    get_pos(&pc, "road", "length", 1e5, "m", &s->length);
-    get_pos(&pc, "road", "width", 1e4, "m", &s->width);
-    get_pos(&pc, "road", "dx", 10.0, "m", &s->dx);
-    get_pos(&pc, "road", "dy", 10.0, "m", &s->dy);
-    get_num(&pc, "road", "seed", 0.0, 9007199254740992.0, "-", &seed);
+    get_param(&pc, "road", &ROAD[2], &s->length);
+    get_param(&pc, "road", &ROAD[3], &s->width);
+    get_param(&pc, "road", &ROAD[4], &s->dx);
+    get_param(&pc, "road", &ROAD[5], &s->dy);
+    get_param(&pc, "road", &ROAD[6], &seed);
     s->seed = (uint64_t)seed;
 
-    /* [ground] */
-    static const char *const models[] = {"rigid", "soft", NULL};
-    const char *gm = get_word(&pc, "ground", "model", "rigid", models);
-    s->rigid.mu = 0.7;   /* [T] Table 2 maximum friction coefficient */
-    s->rigid.K = 0.005;  /* assumed: shear deformation of a rubber track pad on hard ground */
-    if (pc.st == TM_OK && !strcmp(gm, "rigid")) {
-        s->ground = &tm_ground_rigid_ops;
-        get_num(&pc, "ground", "mu", 0.0, 5.0, "-", &s->rigid.mu);
-        get_pos(&pc, "ground", "K", 10.0, "m", &s->rigid.K);
-    } else if (pc.st == TM_OK) {
-        s->ground = &tm_ground_soil_ops;
-        parse_soil(&pc, &s->soil);
-    }
-
-    /* [maneuver] */
-    s->man.type = TM_MANEUVER_STRAIGHT;
-    s->man.speed = 1.5;
-    s->man.distance = 20.0;
-    s->man.turns = 2.0;
-    s->man.direction = 1;
-    s->man.start_x = -1.0; /* automatic */
-    s->man.step_start = s->man.step_end = NAN;
-    s->man.speed_ratio = 0.5;
-    s->man.sw_angle = 70.0 * M_PI / 180.0;
-    s->man.sw_rate = 70.0 * M_PI / 180.0;
-    s->man.hold_time = 1.0;
-    s->man.steer_start = 1.0;
-    s->man.settle_time = 2.0;
-    const char *mtype = get_word(&pc, "maneuver", "type", "straight", MANEUVERS);
-    for (int i = 0; MANEUVERS[i]; i++)
-        if (!strcmp(mtype, MANEUVERS[i]))
-            s->man.type = (tm_maneuver_type)i;
-    if (s->man.type == TM_MANEUVER_RAMP_STEER)
-        s->man.speed = 50.0 / 3.6; /* SPEC §3.4 / issue #6: 50 km/h */
-    get_pos(&pc, "maneuver", "speed", 60.0, "m/s", &s->man.speed);
-    get_pos(&pc, "maneuver", "distance", 1e5, "m", &s->man.distance);
-    get_pos(&pc, "maneuver", "turns", 20.0, "turns", &s->man.turns);
-    double hd = 0.0;
-    get_num(&pc, "maneuver", "initial_heading_deg", -30.0, 30.0, "deg", &hd);
-    s->man.initial_heading = hd * M_PI / 180.0;
-    get_num(&pc, "maneuver", "lateral_offset", -5.0, 5.0, "m", &s->man.lateral_offset);
-    static const char *const dirs[] = {"left", "right", NULL};
-    const char *dir = get_word(&pc, "maneuver", "direction", "left", dirs);
-    s->man.direction = !strcmp(dir, "right") ? -1 : 1;
-    get_num(&pc, "maneuver", "start_x", 0.0, 1e5, "m", &s->man.start_x);
-    get_num(&pc, "maneuver", "ramp_time", 0.0, 60.0, "s", &s->man.ramp_time);
-    get_num(&pc, "maneuver", "step_start", 0.0, 60.0, "s", &s->man.step_start);
-    get_num(&pc, "maneuver", "step_end", 0.0, 120.0, "s", &s->man.step_end);
-    if (pc.st == TM_OK && isfinite(s->man.step_start) != isfinite(s->man.step_end))
-        pc.st = tm_error_set(err, TM_EINVAL, "[maneuver] step_start and step_end go together: give both or neither");
-    if (pc.st == TM_OK && isfinite(s->man.step_start) && !(s->man.step_end >= s->man.step_start)) {
-        const char *wh = NULL;
-        tm_config_get(cfg, "maneuver", "step_end", &wh);
-        pc.st = tm_error_set(err, TM_EINVAL, "%s: [maneuver] step_end = %g s is out of range: it must be >= step_start = %g s",
-                             wh, s->man.step_end, s->man.step_start);
-    }
-    for (size_t i = 0; i < sizeof MAN_KEYS / sizeof MAN_KEYS[0]; i++) {
-        const man_key *mk = &MAN_KEYS[i];
-        double *f = (double *)((char *)&s->man + mk->offset), shown = *f / mk->scale;
-        if (mk->positive)
-            get_pos(&pc, "maneuver", mk->key, mk->hi, mk->unit, &shown);
-        else
-            get_num(&pc, "maneuver", mk->key, mk->lo, mk->hi, mk->unit, &shown);
-        *f = shown * mk->scale;
-    }
-    double swr = s->man.sw_rate * 180.0 / M_PI;
-    get_pos(&pc, "maneuver", "sw_rate_degps", 3000.0, "deg/s", &swr);
-    s->man.sw_rate = swr * M_PI / 180.0;
-    get_num(&pc, "maneuver", "hold_time", 0.0, 600.0, "s", &s->man.hold_time);
-    get_num(&pc, "maneuver", "steer_start", 0.0, 600.0, "s", &s->man.steer_start);
-    get_num(&pc, "maneuver", "settle_time", 0.0, 600.0, "s", &s->man.settle_time);
-    if (pc.st == TM_OK && s->man.turns > TM_MAX_HALF_TURNS / 2 - 1) {
-        const char *where = NULL;
-        tm_config_get(cfg, "maneuver", "turns", &where);
-        pc.st = tm_error_set(err, TM_EINVAL, "%s: [maneuver] turns = %g is out of range: valid range (0, %d]",
-                             where ? where : "[maneuver]", s->man.turns, TM_MAX_HALF_TURNS / 2 - 1);
-    }
+    /* [ground], [maneuver] */
+    if (pc.st == TM_OK)
+        parse_ground(&pc, s);
+    parse_maneuver(&pc, s);
 
     /* [solver] */
+    static const tm_param_def SOLVER[] = {
+        {"rtol", "-", 0.0, 1e-2, "1e-6", 0, 0, TM_PARAM_LO_OPEN},
+        {"atol", "-", 0.0, 1.0, "5e-6", 0, 0, TM_PARAM_LO_OPEN},
+        {"max_time", "s", 0.0, 1e6, "0: from the manoeuvre", 0, 0, 0},
+        {"output_hz", "Hz", 250.0, 1e5, "250 Hz (ISO 2631 needs >= 250)", 0, 0, 0},
+        {"max_steps", "steps", 100.0, 1e9, "20000", 0, 0, 0},
+    };
     s->solver.rtol = 1e-6;
     s->solver.atol = 5e-6;
     s->solver.bdf = 1;
     s->solver.max_time = 0.0;
     s->solver.output_dt = 1.0 / 250.0;
     s->solver.max_steps = 20000;
-    get_pos(&pc, "solver", "rtol", 1e-2, "-", &s->solver.rtol);
-    get_pos(&pc, "solver", "atol", 1.0, "-", &s->solver.atol);
+    get_param(&pc, "solver", &SOLVER[0], &s->solver.rtol);
+    get_param(&pc, "solver", &SOLVER[1], &s->solver.atol);
     static const char *const methods[] = {"bdf", "adams", NULL};
     const char *meth = get_word(&pc, "solver", "method", "bdf", methods);
     s->solver.bdf = strcmp(meth, "adams") != 0;
-    get_num(&pc, "solver", "max_time", 0.0, 1e6, "s", &s->solver.max_time);
+    get_param(&pc, "solver", &SOLVER[2], &s->solver.max_time);
     double hz = 250.0;
-    get_num(&pc, "solver", "output_hz", 250.0, 1e5, "Hz", &hz);
+    get_param(&pc, "solver", &SOLVER[3], &hz);
     s->solver.output_dt = 1.0 / hz;
     double ms = (double)s->solver.max_steps;
-    get_num(&pc, "solver", "max_steps", 100.0, 1e9, "steps", &ms);
+    get_param(&pc, "solver", &SOLVER[4], &ms);
     s->solver.max_steps = (long)ms;
 
     if (pc.st != TM_OK) {
@@ -539,68 +510,33 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
         return pc.st;
     }
 
-    /* commands and geometry checks */
-    if (derive(s->ops, s->params, &s->man, &s->cmd, err) != TM_OK) {
+    /* commands, metrics and geometry checks */
+    if (derive(s->ops, s->params, s->man, s->man_params, &s->cmd, err) != TM_OK ||
+        metric_lists(s, err) != TM_OK) {
         tm_trial_setup_free(s);
         return TM_EINVAL;
     }
-    const char *mt = MANEUVERS[s->man.type];
     double front, rear, hw;
     s->ops->extent(s->params, &front, &rear, &hw);
-    double need_len, need_w;
-    if (s->man.type == TM_MANEUVER_STRAIGHT) {
-        if (s->man.start_x < 0.0)
-            s->man.start_x = rear + 0.5;
-        s->x0 = s->man.start_x;
-        s->y0 = s->man.lateral_offset;
-        need_len = s->x0 + s->man.distance + front + 1.0;
-        need_w = 2.0 * (fabs(s->man.lateral_offset) + hw + 0.05 * s->man.distance + 0.5);
-    } else if (s->man.type == TM_MANEUVER_RAMP_STEER) {
-        s->t_end = (isfinite(s->cmd.t_off) ? s->cmd.t_off : s->cmd.t_full) + s->man.settle_time;
-        double xm, ym;
-        ramp_path(&s->cmd, s->man.speed, s->t_end, &xm, &ym);
-        double margin = 0.15 * ym + hw + 1.0; /* the tyres' slip widens the kinematic path */
-        if (s->man.start_x < 0.0)
-            s->man.start_x = rear + 0.5;
-        s->x0 = s->man.start_x;
-        s->y0 = -s->man.direction * 0.5 * ym; /* the path's lateral span centred on the road */
-        need_len = s->x0 + xm + front + 1.0;
-        need_w = ym + 2.0 * margin;
-    } else {
-        double R = s->cmd.kin_radius;
-        double reach = R + fmax(front, fmax(rear, hw)) + 1.0;
-        if (s->man.start_x < 0.0)
-            s->man.start_x = reach;
-        s->x0 = s->man.start_x;
-        s->y0 = -s->man.direction * R; /* the circle is centred on the road's centre line */
-        need_len = s->x0 + reach;
-        need_w = 2.0 * reach;
-    }
+    s->man->start(s->man_params, &s->cmd, front, rear, hw, &s->start);
     const char *where = NULL;
-    if (s->length < need_len) {
+    if (s->length < s->start.need_length) {
         tm_config_get(cfg, "road", "length", &where);
         tm_error_set(err, TM_EINVAL, "%s: [road] length = %g m is too short for the manoeuvre (%s): it needs at least %.1f m",
-                     where ? where : "[road]", s->length, mt, need_len);
+                     where ? where : "[road]", s->length, s->man->name, s->start.need_length);
         tm_trial_setup_free(s);
         return TM_EINVAL;
     }
-    if (s->width < need_w) {
+    if (s->width < s->start.need_width) {
         tm_config_get(cfg, "road", "width", &where);
         tm_error_set(err, TM_EINVAL, "%s: [road] width = %g m is too narrow for the manoeuvre (%s): it needs at least %.1f m",
-                     where ? where : "[road]", s->width, mt, need_w);
+                     where ? where : "[road]", s->width, s->man->name, s->start.need_width);
         tm_trial_setup_free(s);
         return TM_EINVAL;
     }
     if (s->solver.max_time <= 0.0) {
         double t_cmd = s->cmd.t_full > 0.0 ? s->cmd.t_full : 0.0;
-        double tt;
-        if (s->man.type == TM_MANEUVER_STRAIGHT)
-            tt = 3.0 * s->man.distance / s->man.speed;
-        else if (s->man.type == TM_MANEUVER_RAMP_STEER)
-            tt = s->t_end;
-        else
-            tt = 3.0 * 2.0 * M_PI * (s->man.turns + 0.3) / fmax(fabs(s->cmd.kin_yaw_rate), 1e-3);
-        s->solver.max_time = tt + 10.0 + t_cmd;
+        s->solver.max_time = s->start.duration + 10.0 + t_cmd;
     }
 
     s->nx = (size_t)floor(s->length / s->dx + 1e-9) + 1;
@@ -618,19 +554,12 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
 
 /* ================================================================ work */
 
-typedef struct sample {
-    double t, x, y, fx, fy, speed, seat, slip_l, slip_r, tq_l, tq_r, sink, heading;
-    double yaw, drive_l, drive_r, tread, steer_moment, p_l, p_r;
-    double lat_acc, alpha_max, fy_max, mz_max, rack, swt;
-} sample;
-
 struct tm_trial_work {
     const tm_trial_setup *setup;
     /* this worker's copies of the values a Monte Carlo trial may change */
     double params[MAX_PARAMS_BYTES / sizeof(double)];
-    tm_maneuver man;
-    tm_soil soil;
-    tm_rigid_ground rigid;
+    double man_params[TM_MANEUVER_PARAMS_MAX / sizeof(double)];
+    double ground_params[TM_GROUND_PARAMS_MAX / sizeof(double)];
     double road_scale;          /* sqrt(gd0 / gd0 of the plan) */
     SUNContext ctx;
     N_Vector y, yd;
@@ -642,7 +571,8 @@ struct tm_trial_work {
     double *z;
     tm_grid grid;
     tm_env env;
-    sample *smp;
+    double *st;                 /* sample times */
+    tm_vehicle_out *so;         /* the vehicle's outputs at each sample */
     size_t nsmp, capsmp;
     double *buf;     /* scratch for metric arrays */
     size_t capbuf;
@@ -668,13 +598,7 @@ static int cv_rhs(realtype t, N_Vector y, N_Vector yd, void *user)
 static int cv_root(realtype t, N_Vector yv, realtype *g, void *user)
 {
     tm_trial_work *w = user;
-    const double *y = N_VGetArrayPointer(yv);
-    if (w->man.type == TM_MANEUVER_STRAIGHT)
-        g[0] = (y[0] - w->env.x0) - w->man.distance;
-    else if (w->man.type == TM_MANEUVER_RAMP_STEER)
-        g[0] = t - w->setup->t_end;
-    else
-        g[0] = w->man.direction * (y[2] - w->env.heading0) - 2.0 * M_PI * (w->man.turns + 0.3);
+    g[0] = w->setup->man->stop(w->man_params, &w->env, t, N_VGetArrayPointer(yv));
     return 0;
 }
 
@@ -698,7 +622,8 @@ void tm_trial_work_free(tm_trial_work *w)
         SUNContext_Free(&w->ctx);
     tm_field_work_free(w->fw);
     free(w->z);
-    free(w->smp);
+    free(w->st);
+    free(w->so);
     free(w->buf);
     free(w);
 }
@@ -748,7 +673,7 @@ tm_status tm_trial_work_create(const tm_trial_setup *s, tm_trial_work **out, tm_
     w->grid = (tm_grid){s->nx, s->ny, s->dx, s->dy, 0.0, -(double)(s->ny - 1) * s->dy / 2.0, w->z};
     w->env.road = &w->grid;
     w->env.ground = s->ground;
-    w->env.ground_params = s->ground == &tm_ground_rigid_ops ? (const void *)&w->rigid : (const void *)&w->soil;
+    w->env.ground_params = w->ground_params;
     w->env.gravity = 9.81;
     tm_trial_work_reset(w);
     *out = w;
@@ -761,18 +686,46 @@ fail:
 const tm_grid *tm_trial_work_road(const tm_trial_work *w) { return &w->grid; }
 const tm_road_spec *tm_trial_setup_road(const tm_trial_setup *s) { return &s->road; }
 
+static void set_pose(tm_env *env, const tm_start *st)
+{
+    env->x0 = st->x0;
+    env->y0 = st->y0;
+    env->heading0 = st->heading0;
+}
+
 void tm_trial_work_reset(tm_trial_work *w)
 {
     const tm_trial_setup *s = w->setup;
     memcpy(w->params, s->params, sizeof w->params);
-    w->man = s->man;
-    w->soil = s->soil;
-    w->rigid = s->rigid;
+    memcpy(w->man_params, s->man_params, sizeof w->man_params);
+    memcpy(w->ground_params, s->ground_params, sizeof w->ground_params);
     w->road_scale = 1.0;
     w->env.cmd = s->cmd;
-    w->env.x0 = s->x0;
-    w->env.y0 = s->y0;
-    w->env.heading0 = s->man.type == TM_MANEUVER_STRAIGHT ? s->man.initial_heading : 0.0;
+    set_pose(&w->env, &s->start);
+}
+
+/* After a vehicle or manoeuvre value changed: the commands and the start pose again. */
+static tm_status rederive(tm_trial_work *w, tm_error *err)
+{
+    const tm_trial_setup *s = w->setup;
+    tm_status st = derive(s->ops, w->params, s->man, w->man_params, &w->env.cmd, err);
+    if (st != TM_OK)
+        return st;
+    double front, rear, hw;
+    tm_start start;
+    s->ops->extent(w->params, &front, &rear, &hw);
+    s->man->start(w->man_params, &w->env.cmd, front, rear, hw, &start);
+    set_pose(&w->env, &start);
+    return TM_OK;
+}
+
+/* The keys of a table marked TM_PARAM_PER_TRIAL ("a, b and c") into list. */
+static void per_trial_keys(const tm_param_def *d, size_t n, char *list, size_t len)
+{
+    list[0] = '\0';
+    for (size_t i = 0; i < n; i++)
+        if (d[i].flags & TM_PARAM_PER_TRIAL)
+            list_add(list, len, d[i].key);
 }
 
 tm_status tm_trial_work_set(tm_trial_work *w, const char *section, const char *key, double v,
@@ -781,76 +734,24 @@ tm_status tm_trial_work_set(tm_trial_work *w, const char *section, const char *k
     const tm_trial_setup *s = w->setup;
     if (!isfinite(v))
         return tm_error_set(err, TM_EINVAL, "[%s] %s = %g is not a finite number", section, key, v);
+    const tm_param_def *d;
     if (!strcmp(section, "vehicle")) {
         size_t n = 0;
-        const tm_param_def *d = s->ops->param_table(&n);
-        for (size_t i = 0; i < n; i++)
-            if (!strcmp(d[i].key, key)) {
-                if (v < d[i].lo || v > d[i].hi)
-                    return tm_error_set(err, TM_EINVAL, "[vehicle] %s = %g %s is out of range: valid range [%g, %g] %s",
-                                        key, v, d[i].unit, d[i].lo, d[i].hi, d[i].unit);
-                *(double *)((char *)w->params + d[i].offset) = v;
-                tm_status st = s->ops->prepare(w->params, err);
-                if (st != TM_OK)
-                    return st;
-                return derive(s->ops, w->params, &w->man, &w->env.cmd, err);
-            }
+        const tm_param_def *defs = s->ops->param_table(&n);
+        if ((d = vi_params_find(defs, n, key))) {
+            tm_status st = vi_params_set(d, section, w->params, v, err);
+            if (st == TM_OK)
+                st = s->ops->prepare(w->params, err);
+            return st != TM_OK ? st : rederive(w, err);
+        }
     } else if (!strcmp(section, "maneuver")) {
-        if (!strcmp(key, "initial_heading_deg")) {
-            if (fabs(v) > 30.0)
-                return tm_error_set(err, TM_EINVAL, "[maneuver] initial_heading_deg = %g deg is out of range: valid range [-30, 30] deg", v);
-            w->man.initial_heading = v * M_PI / 180.0;
-            if (w->man.type == TM_MANEUVER_STRAIGHT)
-                w->env.heading0 = w->man.initial_heading;
-            return TM_OK;
-        }
-        if (!strcmp(key, "lateral_offset")) {
-            if (fabs(v) > 5.0)
-                return tm_error_set(err, TM_EINVAL, "[maneuver] lateral_offset = %g m is out of range: valid range [-5, 5] m", v);
-            w->env.y0 += v - w->man.lateral_offset;
-            w->man.lateral_offset = v;
-            return TM_OK;
-        }
-        for (size_t i = 0; i < sizeof MAN_KEYS / sizeof MAN_KEYS[0]; i++) {
-            const man_key *mk = &MAN_KEYS[i];
-            if (strcmp(key, mk->key) != 0)
-                continue;
-            if (v < mk->lo || v > mk->hi || (mk->positive && !(v > 0.0)))
-                return tm_error_set(err, TM_EINVAL, "[maneuver] %s = %g is out of range: valid range [%g, %g]%s", key, v,
-                                    mk->lo, mk->hi, mk->positive ? " (> 0)" : "");
-            *(double *)((char *)&w->man + mk->offset) = v * mk->scale;
-            return derive(s->ops, w->params, &w->man, &w->env.cmd, err);
-        }
-        if (!strcmp(key, "speed")) {
-            if (!(v > 0.0) || v > 60.0)
-                return tm_error_set(err, TM_EINVAL, "[maneuver] speed = %g m/s is out of range: it must be > 0 (at most 60)", v);
-            w->man.speed = v;
-            return derive(s->ops, w->params, &w->man, &w->env.cmd, err);
+        if ((d = vi_params_find(s->man->keys, s->man->n_keys, key)) && (d->flags & TM_PARAM_PER_TRIAL)) {
+            tm_status st = vi_params_set(d, section, w->man_params, v, err);
+            return st != TM_OK ? st : rederive(w, err);
         }
     } else if (!strcmp(section, "ground")) {
-        double *t = NULL, lo = 0.0, hi = 1e15;
-        double deg = 0.0;
-        if (s->ground == &tm_ground_rigid_ops) {
-            if (!strcmp(key, "mu")) { t = &w->rigid.mu; hi = 5.0; }
-            else if (!strcmp(key, "K")) { t = &w->rigid.K; lo = 1e-6; hi = 10.0; }
-        } else {
-            if (!strcmp(key, "n")) { t = &w->soil.n; lo = 0.01; hi = 5.0; }
-            else if (!strcmp(key, "kc")) { t = &w->soil.kc; lo = -1e9; hi = 1e9; }
-            else if (!strcmp(key, "kphi")) { t = &w->soil.kphi; hi = 1e12; }
-            else if (!strcmp(key, "c")) { t = &w->soil.c; hi = 1e7; }
-            else if (!strcmp(key, "phi_deg")) { t = &deg; hi = 89.0; }
-            else if (!strcmp(key, "K")) { t = &w->soil.K; lo = 1e-6; hi = 10.0; }
-            else if (!strcmp(key, "k0")) { t = &w->soil.k0; hi = 1e12; }
-            else if (!strcmp(key, "Au")) { t = &w->soil.Au; }
-        }
-        if (t) {
-            if (v < lo || v > hi)
-                return tm_error_set(err, TM_EINVAL, "[ground] %s = %g is out of range: valid range [%g, %g]", key, v, lo, hi);
-            *t = v;
-            if (t == &deg)
-                w->soil.phi = v * M_PI / 180.0;
-            return TM_OK;
-        }
+        if ((d = vi_params_find(s->ground->params, s->ground->n_params, key)))
+            return vi_params_set(d, section, w->ground_params, v, err);
     } else if (!strcmp(section, "road") && !strcmp(key, "gd0")) {
         /* the field is linear in the amplitudes: a new Gd(n0) rescales it by sqrt(ratio) */
         if (!(v > 0.0) || v > 10.0)
@@ -858,151 +759,96 @@ tm_status tm_trial_work_set(tm_trial_work *w, const char *section, const char *k
         w->road_scale = sqrt(v / s->road.gd0);
         return TM_OK;
     }
+    char mk[256], gk[256];
+    per_trial_keys(s->man->keys, s->man->n_keys, mk, sizeof mk);
+    gk[0] = '\0';
+    for (size_t i = 0; i < s->ground->n_params; i++)
+        list_add(gk, sizeof gk, s->ground->params[i].key);
     return tm_error_set(err, TM_EINVAL, "[%s] %s cannot vary per trial: random values are allowed for [vehicle] "
-                        "parameters, [maneuver] initial_heading_deg, lateral_offset, speed, speed_ratio, "
-                        "drive_omega and sw_angle_deg, [ground] "
-                        "friction and soil values and [road] gd0", section, key);
+                        "parameters, [maneuver] %s (manoeuvre %s), [ground] %s (ground %s) and [road] gd0",
+                        section, key, mk, s->man->name, gk, s->ground->name);
 }
 
-/* ================================================================ metrics */
+/* ================================================================ metrics and columns */
 
-static const tm_metric_def METRIC_DEFS[TM_M_COUNT] = {
-    {"offset_front_m", "m", "lateral offset of the front reference point from the marked line at the end"},
-    {"offset_rear_m", "m", "lateral offset of the rear reference point from the marked line at the end"},
-    {"deviation_front_pct", "%", "front offset per distance driven"},
-    {"deviation_rear_pct", "%", "rear offset per distance driven"},
-    {"speed_max_mps", "m/s", "largest forward speed"},
-    {"speed_min_mps", "m/s", "smallest forward speed"},
-    {"speed_mean_mps", "m/s", "mean forward speed"},
-    {"speed_std_mps", "m/s", "standard deviation of the forward speed"},
-    {"radius_mean_m", "m", "mean half-turn radius (peak to trough of the relative position / 2)"},
-    {"radius_fit_m", "m", "radius of the least-squares circle through the steady path"},
-    {"lateral_drift_mean_m", "m", "mean shift of the turning circle between successive turns"},
-    {"slip_inner", "-", "longitudinal slip of the inner side"},
-    {"slip_outer", "-", "longitudinal slip of the outer side"},
-    {"torque_inner_Nm", "N m", "mean drive torque of the inner side"},
-    {"torque_outer_Nm", "N m", "mean drive torque of the outer side"},
-    {"slip_left", "-", "longitudinal slip of the left side"},
-    {"slip_right", "-", "longitudinal slip of the right side"},
-    {"torque_left_Nm", "N m", "mean drive torque of the left side"},
-    {"torque_right_Nm", "N m", "mean drive torque of the right side"},
-    {"sinkage_mean_m", "m", "mean sinkage of the contact elements"},
-    {"awz_rms_mps2", "m/s^2", "ISO 2631-1 Wk-weighted RMS seat acceleration"},
-    {"distance_m", "m", "path length of the reference point"},
-    {"time_s", "s", "duration of the run"},
-    {"yaw_rate_mean_radps", "rad/s", "mean yaw rate in the steady window"},
-    {"steering_moment_Nm", "N m", "steering resistance moment of the lateral ground forces"},
-    {"pivot_time_360_s", "s", "time for 360 deg of heading once the drive is at full input"},
-    {"pressure_left_Pa", "Pa", "mean hydrostatic pressure difference of the left side"},
-    {"pressure_right_Pa", "Pa", "mean hydrostatic pressure difference of the right side"},
-    {"pressure_inner_Pa", "Pa", "mean hydrostatic pressure difference of the inner side"},
-    {"pressure_outer_Pa", "Pa", "mean hydrostatic pressure difference of the outer side"},
-    {"yaw_rate_max_radps", "rad/s", "largest |yaw rate|"},
-    {"lat_acc_max_mps2", "m/s^2", "largest |lateral acceleration|"},
-    {"slip_angle_max_rad", "rad", "largest |tyre slip angle|"},
-    {"fy_max_N", "N", "largest |tyre lateral force|"},
-    {"mz_max_Nm", "N m", "largest |tyre aligning torque|"},
-    {"rack_force_max_N", "N", "largest |steering rack force|"},
-    {"sw_torque_max_Nm", "N m", "largest |steering-wheel torque|"}};
+size_t tm_trial_setup_result_count(const tm_trial_setup *s) { return s->n_result; }
 
-const char *tm_metric_name(int i)
+const tm_metric_def *tm_trial_setup_result_metric(const tm_trial_setup *s, size_t i)
 {
-    return i >= 0 && i < TM_M_COUNT ? METRIC_DEFS[i].name : NULL;
+    return i < s->n_result ? s->result[i] : NULL;
 }
 
-static const char *const TRAJ[TM_TRAJ_COLUMNS] = {
-    "t_s", "x_m", "y_m", "heading_rad", "speed_mps", "front_x_m", "front_y_m", "rear_x_m",
-    "rear_y_m", "articulation_rad", "steer_rad", "load_left_N", "load_right_N", "load_front_N",
-    "slip_left", "slip_right", "torque_left_Nm", "torque_right_Nm", "sinkage_m", "seat_acc_mps2"};
-
-const char *tm_traj_column(int i)
-{
-    return i >= 0 && i < TM_TRAJ_COLUMNS ? TRAJ[i] : NULL;
-}
-
-size_t tm_trial_setup_ncolumns(const tm_trial_setup *s) { return TM_TRAJ_COLUMNS + s->n_extra; }
-
-const char *tm_trial_setup_column(const tm_trial_setup *s, size_t i)
-{
-    if (i < TM_TRAJ_COLUMNS)
-        return TRAJ[i];
-    return i < TM_TRAJ_COLUMNS + s->n_extra ? s->extra_names[i - TM_TRAJ_COLUMNS] : NULL;
-}
-
-size_t tm_trial_setup_metrics(const tm_trial_setup *s, int *ids, size_t max)
-{
-    static const int straight[] = {
-        TM_M_OFFSET_FRONT, TM_M_OFFSET_REAR, TM_M_DEV_FRONT, TM_M_DEV_REAR, TM_M_SPEED_MAX,
-        TM_M_SPEED_MIN, TM_M_SPEED_MEAN, TM_M_SPEED_STD, TM_M_SLIP_LEFT, TM_M_SLIP_RIGHT,
-        TM_M_TORQUE_LEFT, TM_M_TORQUE_RIGHT, TM_M_SINKAGE_MEAN, TM_M_AWZ, TM_M_DISTANCE, TM_M_TIME,
-        TM_M_PRESSURE_LEFT, TM_M_PRESSURE_RIGHT, -1};
-    static const int turn[] = {
-        TM_M_RADIUS_MEAN, TM_M_RADIUS_FIT, TM_M_DRIFT_MEAN, TM_M_SLIP_INNER, TM_M_SLIP_OUTER,
-        TM_M_TORQUE_INNER, TM_M_TORQUE_OUTER, TM_M_SPEED_MAX, TM_M_SPEED_MIN, TM_M_SPEED_MEAN,
-        TM_M_SPEED_STD, TM_M_SINKAGE_MEAN, TM_M_AWZ, TM_M_DISTANCE, TM_M_TIME,
-        TM_M_YAW_RATE_MEAN, TM_M_STEER_MOMENT, TM_M_PIVOT_TIME_360, TM_M_PRESSURE_LEFT,
-        TM_M_PRESSURE_RIGHT, TM_M_PRESSURE_INNER, TM_M_PRESSURE_OUTER, -1};
-    static const int ramp[] = {
-        TM_M_SPEED_MAX, TM_M_SPEED_MIN, TM_M_SPEED_MEAN, TM_M_SPEED_STD, TM_M_AWZ,
-        TM_M_DISTANCE, TM_M_TIME, TM_M_YAW_RATE_MAX, TM_M_LAT_ACC_MAX, TM_M_SLIP_ANGLE_MAX,
-        TM_M_FY_MAX, TM_M_MZ_MAX, TM_M_RACK_FORCE_MAX, TM_M_SW_TORQUE_MAX, -1};
-    const int *list = s->man.type == TM_MANEUVER_STRAIGHT ? straight
-                      : s->man.type == TM_MANEUVER_RAMP_STEER ? ramp : turn;
-    unsigned f = s->ops->features;
-    size_t n = 0;
-    for (size_t i = 0; list[i] >= 0 && n < max; i++) {
-        int id = list[i];
-        if ((id == TM_M_AWZ || id == TM_M_SINKAGE_MEAN) && !(f & TM_VF_RIDE))
-            continue;
-        if ((id == TM_M_STEER_MOMENT || id == TM_M_YAW_RATE_MEAN) && !(f & TM_VF_SKID))
-            continue;
-        if (id == TM_M_PIVOT_TIME_360 && s->man.type != TM_MANEUVER_PIVOT)
-            continue;
-        /* skid steering: the braked inner side of unilateral steering has no slip ratio
-         * (its drive stands still, side_slip() is NaN); in pivot steering the reference
-         * point (the chassis centre) barely moves, so half-turn extrema of its wandering
-         * exist only by chance — both stay in the trial's result, not in every trial's list */
-        if ((f & TM_VF_SKID) && s->man.type == TM_MANEUVER_UNILATERAL && id == TM_M_SLIP_INNER)
-            continue;
-        if ((f & TM_VF_SKID) && s->man.type == TM_MANEUVER_PIVOT &&
-            (id == TM_M_RADIUS_MEAN || id == TM_M_DRIFT_MEAN))
-            continue;
-        if (id >= TM_M_PRESSURE_LEFT && id <= TM_M_PRESSURE_OUTER && !(f & TM_VF_HYDRO))
-            continue;
-        if (id >= TM_M_SLIP_ANGLE_MAX && id <= TM_M_SW_TORQUE_MAX && !(f & TM_VF_FRONT_STEER))
-            continue;
-        ids[n++] = id;
-    }
-    return n;
-}
-
-size_t tm_trial_setup_metric_count(const tm_trial_setup *s)
-{
-    int ids[TM_M_COUNT];
-    return tm_trial_setup_metrics(s, ids, TM_M_COUNT);
-}
+size_t tm_trial_setup_metric_count(const tm_trial_setup *s) { return s->n_study; }
 
 const tm_metric_def *tm_trial_setup_metric(const tm_trial_setup *s, size_t i)
 {
-    int ids[TM_M_COUNT];
-    size_t n = tm_trial_setup_metrics(s, ids, TM_M_COUNT);
-    return i < n ? &METRIC_DEFS[ids[i]] : NULL;
+    return i < s->n_study ? s->result[s->study[i]] : NULL;
 }
 
 double tm_trial_metric_value(const tm_trial_setup *s, const tm_trial_result *r, size_t i)
 {
-    int ids[TM_M_COUNT];
-    size_t n = tm_trial_setup_metrics(s, ids, TM_M_COUNT);
-    return i < n ? r->metric[ids[i]] : NAN;
+    return i < s->n_study ? r->metric[s->study[i]] : NAN;
 }
 
 double tm_trial_result_get(const tm_trial_setup *s, const tm_trial_result *r, const char *name)
 {
-    (void)s;
-    for (int i = 0; i < TM_M_COUNT; i++)
-        if (!strcmp(METRIC_DEFS[i].name, name))
+    for (size_t i = 0; i < s->n_result; i++)
+        if (!strcmp(s->result[i]->name, name))
             return r->metric[i];
     return NAN;
+}
+
+/* The common trajectory columns: t, then fields of tm_vehicle_out. */
+typedef struct traj_column {
+    tm_channel_def def;
+    size_t offset; /* in tm_vehicle_out; SIZE_MAX: the time */
+} traj_column;
+
+#define O(f) offsetof(tm_vehicle_out, f)
+static const traj_column TRAJ[TM_TRAJ_COLUMNS] = {
+    {{"t_s", "s", "time"}, SIZE_MAX},
+    {{"x_m", "m", "reference point, along the road"}, O(x)},
+    {{"y_m", "m", "reference point, lateral (left positive)"}, O(y)},
+    {{"heading_rad", "rad", "heading of the reference body"}, O(heading)},
+    {{"speed_mps", "m/s", "forward speed of the reference point"}, O(speed)},
+    {{"front_x_m", "m", "front reference point, along the road"}, O(front_x)},
+    {{"front_y_m", "m", "front reference point, lateral"}, O(front_y)},
+    {{"rear_x_m", "m", "rear reference point, along the road"}, O(rear_x)},
+    {{"rear_y_m", "m", "rear reference point, lateral"}, O(rear_y)},
+    {{"articulation_rad", "rad", "articulation angle"}, O(articulation)},
+    {{"steer_rad", "rad", "front wheel angle at the axle centre"}, O(steer)},
+    {{"load_left_N", "N", "normal load of the left side"}, O(load_left)},
+    {{"load_right_N", "N", "normal load of the right side"}, O(load_right)},
+    {{"load_front_N", "N", "normal load of the front axle"}, O(load_front)},
+    {{"slip_left", "-", "longitudinal slip of the left side"}, O(slip_left)},
+    {{"slip_right", "-", "longitudinal slip of the right side"}, O(slip_right)},
+    {{"torque_left_Nm", "N m", "drive torque of the left side"}, O(torque_left)},
+    {{"torque_right_Nm", "N m", "drive torque of the right side"}, O(torque_right)},
+    {{"sinkage_m", "m", "mean sinkage of the contact elements"}, O(sinkage_mean)},
+    {{"seat_acc_mps2", "m/s^2", "driver-seat vertical acceleration"}, O(seat_acc)},
+};
+#undef O
+
+const tm_channel_def *tm_traj_channel(size_t i)
+{
+    return i < TM_TRAJ_COLUMNS ? &TRAJ[i].def : NULL;
+}
+
+size_t tm_trial_setup_ncolumns(const tm_trial_setup *s) { return TM_TRAJ_COLUMNS + s->n_extra; }
+
+const tm_channel_def *tm_trial_setup_channel(const tm_trial_setup *s, size_t i)
+{
+    if (i < TM_TRAJ_COLUMNS)
+        return &TRAJ[i].def;
+    return i < TM_TRAJ_COLUMNS + s->n_extra ? &s->extra[i - TM_TRAJ_COLUMNS] : NULL;
+}
+
+long tm_trial_setup_column_index(const tm_trial_setup *s, const char *name)
+{
+    for (size_t i = 0; i < tm_trial_setup_ncolumns(s); i++)
+        if (!strcmp(tm_trial_setup_channel(s, i)->name, name))
+            return (long)i;
+    return -1;
 }
 
 static double *scratch(tm_trial_work *w, size_t n)
@@ -1015,75 +861,6 @@ static double *scratch(tm_trial_work *w, size_t n)
         w->capbuf = n;
     }
     return w->buf;
-}
-
-/* Mean of one sample field over samples [from, n), skipping NaN (fields that are only
- * evaluated at the 50 Hz contact samples). */
-static void mean_of(const sample *s, size_t from, size_t n, size_t off, double *out)
-{
-    double sum = 0.0;
-    size_t k = 0;
-    for (size_t i = from; i < n; i++) {
-        double v = *(const double *)((const char *)&s[i] + off);
-        if (!isnan(v)) {
-            sum += v;
-            k++;
-        }
-    }
-    *out = k ? sum / (double)k : NAN;
-}
-
-/* Largest |value| of one sample field over samples [0, n) (NaN fields skipped). */
-static double max_abs_of(const sample *s, size_t n, size_t off)
-{
-    double m = NAN;
-    for (size_t i = 0; i < n; i++) {
-        double v = *(const double *)((const char *)&s[i] + off);
-        if (!isnan(v) && !(fabs(v) <= m))
-            m = fabs(v);
-    }
-    return m;
-}
-
-/* Slip of one side of a skid-steered vehicle over samples [from, n), SPEC §3.3:
- * delta = 1 - R_side / (r K) with R_side the side's turning radius and K the drive's
- * revolutions per chassis revolution; over the window both are integrals: the side's
- * actual path s = integral of (v - omega eta) dt (eta = +T/2 left, -T/2 right) against the
- * belt / rim path integral of r omega_s dt. NaN when the drive stands still. */
-static double side_slip(const sample *sm, size_t from, size_t n, int left)
-{
-    double path = 0.0, belt = 0.0;
-    for (size_t i = from + 1; i < n; i++) {
-        double dt = sm[i].t - sm[i - 1].t;
-        double eta0 = (left ? 0.5 : -0.5) * sm[i - 1].tread, eta1 = (left ? 0.5 : -0.5) * sm[i].tread;
-        double u0 = sm[i - 1].speed - sm[i - 1].yaw * eta0, u1 = sm[i].speed - sm[i].yaw * eta1;
-        double b0 = left ? sm[i - 1].drive_l : sm[i - 1].drive_r, b1 = left ? sm[i].drive_l : sm[i].drive_r;
-        path += 0.5 * (u0 + u1) * dt;
-        belt += 0.5 * (b0 + b1) * dt;
-    }
-    double tspan = sm[n - 1].t - sm[from].t;
-    if (!(tspan > 0.0) || !(fabs(belt) > 1e-3 * tspan) || !isfinite(belt))
-        return NAN;
-    return 1.0 - path / belt;
-}
-
-/* Time for 360 deg of heading change once the drive input is at its full value. */
-static double time_360(const sample *sm, size_t n, double t_full)
-{
-    size_t a = 0;
-    while (a < n && sm[a].t < t_full)
-        a++;
-    if (a >= n)
-        return NAN;
-    double h0 = sm[a].heading;
-    for (size_t i = a + 1; i < n; i++) {
-        double d1 = fabs(sm[i].heading - h0), d0 = fabs(sm[i - 1].heading - h0);
-        if (d1 >= 2.0 * M_PI) {
-            double f = (2.0 * M_PI - d0) / (d1 - d0);
-            return sm[i - 1].t + f * (sm[i].t - sm[i - 1].t) - sm[a].t;
-        }
-    }
-    return NAN;
 }
 
 /* The vehicle's footprint (the extent rectangle about the reference point, turned with the
@@ -1099,15 +876,15 @@ static int left_road(const tm_trial_work *w, char *msg, size_t len)
     double xlo = g->x0, xhi = g->x0 + (double)(g->nx - 1) * g->dx;
     double ylo = g->v0, yhi = g->v0 + (double)(g->ny - 1) * g->dy;
     for (size_t i = 0; i < w->nsmp; i++) {
-        const sample *sm = &w->smp[i];
-        double c = cos(sm->heading), sn = sin(sm->heading);
+        const tm_vehicle_out *o = &w->so[i];
+        double c = cos(o->heading), sn = sin(o->heading);
         for (int k = 0; k < 4; k++) {
             double u = k < 2 ? front : -rear, v = (k % 2) ? hw : -hw;
-            double px = sm->x + u * c - v * sn, py = sm->y + u * sn + v * c;
+            double px = o->x + u * c - v * sn, py = o->y + u * sn + v * c;
             if (px < xlo || px > xhi || py < ylo || py > yhi) {
                 snprintf(msg, len, "the vehicle left the road at t = %.2f s (a corner of its footprint at x = %.2f m, "
                          "y = %.2f m; the road spans x [%.2f, %.2f] m, y [%.2f, %.2f] m): make [road] length or width larger",
-                         sm->t, px, py, xlo, xhi, ylo, yhi);
+                         w->st[i], px, py, xlo, xhi, ylo, yhi);
                 return 1;
             }
         }
@@ -1118,139 +895,14 @@ static int left_road(const tm_trial_work *w, char *msg, size_t len)
 static void compute_metrics(tm_trial_work *w, tm_trial_result *r)
 {
     const tm_trial_setup *s = w->setup;
-    const sample *sm = w->smp;
-    size_t n = w->nsmp;
-    double *m = r->metric;
-    unsigned feat = s->ops->features;
-    if (n < 2)
+    if (w->nsmp < 2)
         return;
-    double *v = scratch(w, n);
-    if (!v)
+    double *buf = scratch(w, w->nsmp);
+    if (!buf)
         return;
-    for (size_t i = 0; i < n; i++)
-        v[i] = sm[i].speed;
-    tm_speed_stats(v, n, &m[TM_M_SPEED_MAX], &m[TM_M_SPEED_MIN], &m[TM_M_SPEED_MEAN], &m[TM_M_SPEED_STD]);
-    if (feat & TM_VF_RIDE) {
-        for (size_t i = 0; i < n; i++)
-            v[i] = sm[i].seat;
-        m[TM_M_AWZ] = tm_iso2631_awz(v, n, 1.0 / s->solver.output_dt);
-        mean_of(sm, 0, n, offsetof(sample, sink), &m[TM_M_SINKAGE_MEAN]);
-    }
-    m[TM_M_TIME] = sm[n - 1].t;
-    double dist = 0.0;
-    for (size_t i = 1; i < n; i++) {
-        double ddx = sm[i].x - sm[i - 1].x, ddy = sm[i].y - sm[i - 1].y;
-        dist += sqrt(ddx * ddx + ddy * ddy);
-    }
-    m[TM_M_DISTANCE] = dist;
-    if (w->man.type == TM_MANEUVER_RAMP_STEER) {
-        m[TM_M_YAW_RATE_MAX] = max_abs_of(sm, n, offsetof(sample, yaw));
-        m[TM_M_LAT_ACC_MAX] = max_abs_of(sm, n, offsetof(sample, lat_acc));
-        m[TM_M_SLIP_ANGLE_MAX] = max_abs_of(sm, n, offsetof(sample, alpha_max));
-        m[TM_M_FY_MAX] = max_abs_of(sm, n, offsetof(sample, fy_max));
-        m[TM_M_MZ_MAX] = max_abs_of(sm, n, offsetof(sample, mz_max));
-        m[TM_M_RACK_FORCE_MAX] = max_abs_of(sm, n, offsetof(sample, rack));
-        m[TM_M_SW_TORQUE_MAX] = max_abs_of(sm, n, offsetof(sample, swt));
-        return;
-    }
-    if (w->man.type == TM_MANEUVER_STRAIGHT) {
-        /* the marked line: through the start, along the road axis (SPEC §4) */
-        const sample *e = &sm[n - 1];
-        double line = w->env.y0;
-        m[TM_M_OFFSET_FRONT] = e->fy - line;
-        m[TM_M_OFFSET_REAR] = e->y - line;
-        m[TM_M_DEV_FRONT] = m[TM_M_OFFSET_FRONT] / w->man.distance * 100.0;
-        m[TM_M_DEV_REAR] = m[TM_M_OFFSET_REAR] / w->man.distance * 100.0;
-        size_t from = n / 10; /* skip the first tenth: slips settle from the initial state */
-        while (from < n - 1 && sm[from].t < w->env.cmd.t_full)
-            from++; /* and the drive's run-up */
-        if (feat & TM_VF_SKID) {
-            m[TM_M_SLIP_LEFT] = side_slip(sm, from, n, 1);
-            m[TM_M_SLIP_RIGHT] = side_slip(sm, from, n, 0);
-        } else {
-            mean_of(sm, from, n, offsetof(sample, slip_l), &m[TM_M_SLIP_LEFT]);
-            mean_of(sm, from, n, offsetof(sample, slip_r), &m[TM_M_SLIP_RIGHT]);
-        }
-        mean_of(sm, from, n, offsetof(sample, tq_l), &m[TM_M_TORQUE_LEFT]);
-        mean_of(sm, from, n, offsetof(sample, tq_r), &m[TM_M_TORQUE_RIGHT]);
-        if (feat & TM_VF_HYDRO) {
-            mean_of(sm, from, n, offsetof(sample, p_l), &m[TM_M_PRESSURE_LEFT]);
-            mean_of(sm, from, n, offsetof(sample, p_r), &m[TM_M_PRESSURE_RIGHT]);
-        }
-        return;
-    }
-    /* turning tests: relative position along the initial heading */
-    double *q = v;
-    for (size_t i = 0; i < n; i++)
-        q[i] = sm[i].x - sm[0].x;
-    double quarter_t = 0.5 * M_PI / fmax(fabs(w->env.cmd.kin_yaw_rate), 1e-6);
-    size_t min_sep = (size_t)(0.5 * quarter_t / s->solver.output_dt);
-    /* extrema only after the first eighth of a turn (the first true one is at a quarter
-     * turn): a vehicle that starts at rest and waits for its drive (skid steering: the
-     * STEP from t_on) creeps a little on the sloped road before it moves off, and that
-     * creep is no half-turn extremum */
-    size_t i0 = 0;
-    while (i0 + 2 < n && fabs(sm[i0].heading - sm[0].heading) < 0.25 * M_PI)
-        i0++;
-    r->n_radius = tm_turn_radii(q + i0, n - i0, min_sep, r->radius, TM_MAX_HALF_TURNS, r->drift, &r->n_drift);
-    double sum = 0.0;
-    for (size_t i = 0; i < r->n_radius; i++)
-        sum += r->radius[i];
-    m[TM_M_RADIUS_MEAN] = r->n_radius ? sum / (double)r->n_radius : NAN;
-    sum = 0.0;
-    for (size_t i = 0; i < r->n_drift; i++)
-        sum += fabs(r->drift[i]);
-    m[TM_M_DRIFT_MEAN] = r->n_drift ? sum / (double)r->n_drift : NAN;
-    /* circle fit and slips after the first quarter turn (steady turning), and once the
-     * drive input is at its full value */
-    size_t from = 0;
-    while (from < n && (fabs(sm[from].heading - sm[0].heading) < 0.5 * M_PI || sm[from].t < w->env.cmd.t_full))
-        from++;
-    if (n - from >= 3) {
-        double *cx = v + n, *cy = v + 2 * n;
-        for (size_t i = from; i < n; i++) {
-            cx[i - from] = sm[i].x;
-            cy[i - from] = sm[i].y;
-        }
-        m[TM_M_RADIUS_FIT] = tm_circle_fit(cx, cy, n - from, NULL, NULL);
-    }
-    if (from >= n - 1)
-        return;
-    double sl, sr, tl, tr;
-    if (feat & TM_VF_SKID) {
-        sl = side_slip(sm, from, n, 1);
-        sr = side_slip(sm, from, n, 0);
-        double yaw, mo;
-        mean_of(sm, from, n, offsetof(sample, yaw), &yaw);
-        mean_of(sm, from, n, offsetof(sample, steer_moment), &mo);
-        m[TM_M_YAW_RATE_MEAN] = yaw;
-        m[TM_M_STEER_MOMENT] = mo;
-        if (w->man.type == TM_MANEUVER_PIVOT)
-            m[TM_M_PIVOT_TIME_360] = time_360(sm, n, w->env.cmd.t_full);
-    } else {
-        mean_of(sm, from, n, offsetof(sample, slip_l), &sl);
-        mean_of(sm, from, n, offsetof(sample, slip_r), &sr);
-    }
-    mean_of(sm, from, n, offsetof(sample, tq_l), &tl);
-    mean_of(sm, from, n, offsetof(sample, tq_r), &tr);
-    int left = w->man.direction > 0;
-    m[TM_M_SLIP_INNER] = left ? sl : sr;
-    m[TM_M_SLIP_OUTER] = left ? sr : sl;
-    m[TM_M_TORQUE_INNER] = left ? tl : tr;
-    m[TM_M_TORQUE_OUTER] = left ? tr : tl;
-    m[TM_M_SLIP_LEFT] = sl;
-    m[TM_M_SLIP_RIGHT] = sr;
-    m[TM_M_TORQUE_LEFT] = tl;
-    m[TM_M_TORQUE_RIGHT] = tr;
-    if (feat & TM_VF_HYDRO) {
-        double pl, pr;
-        mean_of(sm, from, n, offsetof(sample, p_l), &pl);
-        mean_of(sm, from, n, offsetof(sample, p_r), &pr);
-        m[TM_M_PRESSURE_LEFT] = pl;
-        m[TM_M_PRESSURE_RIGHT] = pr;
-        m[TM_M_PRESSURE_INNER] = left ? pl : pr;
-        m[TM_M_PRESSURE_OUTER] = left ? pr : pl;
-    }
+    tm_trial_samples smp = {w->nsmp, w->st, w->so, s->solver.output_dt, s->ops->features, &w->env, buf, r};
+    tm_metric_sink sink = {s->result, s->n_result, r->metric};
+    s->man->compute(w->man_params, &smp, &sink);
 }
 
 /* ================================================================ run */
@@ -1262,17 +914,22 @@ static double cpu_now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static int push_sample(tm_trial_work *w, const sample *s)
+static int push_sample(tm_trial_work *w, double t, const tm_vehicle_out *o)
 {
     if (w->nsmp == w->capsmp) {
         size_t nc = w->capsmp ? 2 * w->capsmp : 4096;
-        sample *ns = realloc(w->smp, nc * sizeof *ns);
-        if (!ns)
+        double *nt = realloc(w->st, nc * sizeof *nt);
+        if (!nt)
             return -1;
-        w->smp = ns;
+        w->st = nt;
+        tm_vehicle_out *no = realloc(w->so, nc * sizeof *no);
+        if (!no)
+            return -1;
+        w->so = no;
         w->capsmp = nc;
     }
-    w->smp[w->nsmp++] = *s;
+    w->st[w->nsmp] = t;
+    w->so[w->nsmp++] = *o;
     return 0;
 }
 
@@ -1298,7 +955,7 @@ tm_status tm_trial_run(const tm_trial_setup *s, tm_trial_work *w, uint64_t seed,
                        tm_trial_result *r, double **record, size_t *nrec)
 {
     memset(r, 0, sizeof *r);
-    for (int i = 0; i < TM_M_COUNT; i++)
+    for (int i = 0; i < TM_METRIC_MAX; i++)
         r->metric[i] = NAN;
     r->status = TM_OK;
     tm_error e;
@@ -1327,6 +984,7 @@ tm_status tm_trial_run(const tm_trial_setup *s, tm_trial_work *w, uint64_t seed,
     long k = 0;
     int done = 0;
     int record_every = (int)fmax(1.0, nearbyint(0.02 / dt)); /* trajectories at 50 Hz */
+    size_t ncol = tm_trial_setup_ncolumns(s);
     while (!done) {
         double tout = (double)(k + 1) * dt;
         int flag = 0;
@@ -1351,23 +1009,18 @@ tm_status tm_trial_run(const tm_trial_setup *s, tm_trial_work *w, uint64_t seed,
             ((double *)&o)[i] = NAN;
         int full = done || (k % record_every) == 1; /* contact quantities at 50 Hz */
         s->ops->outputs(w->params, &w->env, t, y, yd, full, &o);
-        sample sm = {t, o.x, o.y, o.front_x, o.front_y, o.speed, o.seat_acc, o.slip_left,
-                     o.slip_right, o.torque_left, o.torque_right, o.sinkage_mean, o.heading,
-                     o.yaw_rate, o.drive_left, o.drive_right, o.tread, o.steer_moment,
-                     o.pressure_left, o.pressure_right, o.lat_acc, o.slip_angle_max, o.fy_max,
-                     o.mz_max, o.rack_force, o.sw_torque};
-        if (push_sample(w, &sm) != 0) {
+        if (push_sample(w, t, &o) != 0) {
             r->status = TM_ENOMEM;
             snprintf(r->message, sizeof r->message, "out of memory for the samples");
             break;
         }
         if (record && full) {
-            double row[TM_TRAJ_COLUMNS + TM_EXTRA_MAX] = {
-                t, o.x, o.y, o.heading, o.speed, o.front_x, o.front_y, o.rear_x, o.rear_y,
-                o.articulation, o.steer, o.load_left, o.load_right, o.load_front, o.slip_left,
-                o.slip_right, o.torque_left, o.torque_right, o.sinkage_mean, o.seat_acc};
+            double row[TM_TRAJ_COLUMNS + TM_EXTRA_MAX];
+            row[0] = t;
+            for (size_t c = 1; c < TM_TRAJ_COLUMNS; c++)
+                row[c] = *(const double *)((const char *)&o + TRAJ[c].offset);
             memcpy(row + TM_TRAJ_COLUMNS, o.extra, s->n_extra * sizeof *row);
-            if (record_row(record, nrec, row, TM_TRAJ_COLUMNS + s->n_extra) != 0) {
+            if (record_row(record, nrec, row, ncol) != 0) {
                 r->status = TM_ENOMEM;
                 snprintf(r->message, sizeof r->message, "out of memory for the trajectory");
                 break;
@@ -1399,10 +1052,10 @@ tm_status tm_trial_run(const tm_trial_setup *s, tm_trial_work *w, uint64_t seed,
         else
             compute_metrics(w, r);
     }
-    for (int i = 0; i < TM_M_COUNT && r->status == TM_OK; i++)
+    for (size_t i = 0; i < s->n_result && r->status == TM_OK; i++)
         if (isinf(r->metric[i])) {
             r->status = TM_ESOLVER;
-            snprintf(r->message, sizeof r->message, "metric %s is infinite", METRIC_DEFS[i].name);
+            snprintf(r->message, sizeof r->message, "metric %s is infinite", s->result[i]->name);
         }
     return r->status;
 }

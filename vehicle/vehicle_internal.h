@@ -61,4 +61,66 @@ int vi_equilibrium_solve(const vi_equilibrium *q, int (*eval)(void *ctx, const d
 tm_status vi_refuse_ground_friction(const tm_config *cfg, const char *model, const char *instead,
                                     tm_error *err);
 
+/* ---------------------------------------------------------------- parameter tables */
+
+/** Parse the numeric value of sec.key (missing: *given = 0, *out untouched); TM_EINVAL
+ *  naming file:line when it is not a number. */
+tm_status vi_number(const tm_config *cfg, const char *sec, const char *key, const char *unit, double lo,
+                    double hi, int *given, double *out, tm_error *err);
+/** Read every key of defs[0..n-1] given in [sec] into params (range-checked by
+ *  tm_param_check; keys not given keep the defaults already in params). */
+tm_status vi_params_parse(const tm_config *cfg, const char *sec, const tm_param_def *defs, size_t n,
+                          void *params, tm_error *err);
+/** The entry of key in defs, or NULL. */
+const tm_param_def *vi_params_find(const tm_param_def *defs, size_t n, const char *key);
+/** Check v (in the key's unit) and store it in params. */
+tm_status vi_params_set(const tm_param_def *d, const char *sec, void *params, double v, tm_error *err);
+
+/* ---------------------------------------------------------------- manoeuvre metrics */
+
+/** The metric sink of one trial: the set-up's result metrics and their values. */
+struct tm_metric_sink {
+    const tm_metric_def *const *defs; /**< the set-up's result metrics */
+    size_t n;
+    double *value;                    /**< value[i] of defs[i] */
+};
+
+/** Metric definitions several manoeuvres share (maneuver.c). */
+extern const tm_metric_def vi_m_speed_max, vi_m_speed_min, vi_m_speed_mean, vi_m_speed_std,
+    vi_m_sinkage, vi_m_awz, vi_m_distance, vi_m_time, vi_m_slip_left, vi_m_slip_right,
+    vi_m_torque_left, vi_m_torque_right, vi_m_pressure_left, vi_m_pressure_right;
+
+/** [maneuver] step_start and step_end: both or neither, end >= start. */
+tm_status vi_check_step(double step_start, double step_end, const tm_config *cfg, tm_error *err);
+
+/** Fewest samples between two half-turn extrema: half a quarter turn at the kinematic yaw
+ *  rate (the rule of the turning-test metrics and of the relative-position figure). */
+size_t vi_turn_min_sep(double kin_yaw_rate, double dt);
+
+/** [maneuver] direction = left (+1, the default) | right (-1). */
+tm_status vi_direction(const tm_config *cfg, int *direction, tm_error *err);
+
+/** Mean of the tm_vehicle_out field at byte offset off over samples [from, n), NaN skipped. */
+double vi_mean_of(const tm_trial_samples *s, size_t from, size_t off);
+/** Largest |field| over all samples (NaN skipped; NaN when none). */
+double vi_max_abs_of(const tm_trial_samples *s, size_t off);
+/** Skid-steering side slip over samples [from, n) (docs/vehicles.md §9). */
+double vi_side_slip(const tm_trial_samples *s, size_t from, int left);
+/** Speed statistics, ride, run time, path length. */
+void vi_common_metrics(const tm_trial_samples *s, tm_metric_sink *out);
+/** Left/right slip, torque, pressure over samples [from, n): lr = {slip_l, slip_r, torque_l,
+ *  torque_r, pressure_l, pressure_r}. */
+void vi_side_metrics(const tm_trial_samples *s, size_t from, double lr[6]);
+
+/* ---------------------------------------------------------------- tractor geometry */
+
+/** Largest inner front wheel angle and articulation angle of the tractor [rad]. */
+void tm_tractor_limits(const void *params, double *steer_max, double *artic_max);
+/** Kinematic turning radius of the tractor's reference point for a front wheel angle at
+ *  the axle centre delta and articulation phi [m] ([T] eq. 12 in steady form). */
+double tm_tractor_kinematic_radius(const void *params, double delta, double phi);
+/** Centre front-wheel angle [rad] at which the inner front wheel of the tractor stands at
+ *  inner [rad] with articulation phi (ideal Ackermann about the kinematic centre). */
+double tm_tractor_centre_angle(const void *params, double inner, double phi);
+
 #endif /* TERRAMC_VEHICLE_INTERNAL_H */

@@ -60,6 +60,34 @@ void tm_config_entry(const tm_config *cfg, size_t i, const char **section, const
  *  overrides): the fingerprint of a study. Caller frees. */
 char *tm_config_canonical(const tm_config *cfg);
 
+/* ================================================================ parameters */
+
+/** A named numeric parameter (of a vehicle model, a ground model or a manoeuvre), with its
+ *  unit, range and source. One table serves the set-up checks, the per-trial (Monte Carlo)
+ *  checks and the docs. */
+typedef struct tm_param_def {
+    const char *key;     /**< INI key (in [vehicle], [ground] or [maneuver]) */
+    const char *unit;    /**< unit of the value as the user writes it, e.g. "kg", "deg" */
+    double lo, hi;       /**< valid range (inclusive unless TM_PARAM_LO_OPEN), in that unit */
+    const char *source;  /**< "published [T]", "derived (docs/vehicles.md)", "assumed" */
+    size_t offset;       /**< offset of the double in the owner's parameter struct */
+    double scale;        /**< stored SI value = given value * scale (0: 1) */
+    unsigned flags;      /**< TM_PARAM_* bits */
+} tm_param_def;
+
+/** tm_param_def.flags bits. */
+enum {
+    TM_PARAM_LO_OPEN = 1u << 0,  /**< the lower bound is exclusive (> lo) */
+    TM_PARAM_PER_TRIAL = 1u << 1, /**< may vary per Monte Carlo trial (tm_trial_work_set) */
+    TM_PARAM_DEG = 1u << 2        /**< given in degrees, stored in radians (v pi / 180) */
+};
+
+/** Check value v (in the key's unit) against def's range: TM_OK, or TM_EINVAL with one
+ *  message "WHERE[section] key = v unit is out of range: valid range ..." (where may be
+ *  NULL or "file:line"). The one range check of set-up and per-trial values. */
+tm_status tm_param_check(const tm_param_def *def, const char *section, double v,
+                         const char *where, tm_error *err);
+
 /* ================================================================ ground models */
 
 /** Soil parameters of the Bekker–Wong–Janosi model ([C] eqs. 4.2-4.4, [W]). */
@@ -106,13 +134,49 @@ typedef struct tm_normal {
  * the same track) [m]. shear: the shear force capacity [N] of the element at shear
  * displacement j [m] under normal force N (Janosi–Hanamoto; Coulomb with the same law on
  * rigid ground). Both must be pure functions (no state), so a right-hand side stays one.
+ *
+ * Grounds are found by name in a registry (tm_ground_find, "[ground] model = NAME") and
+ * carry their parameter table ([ground] keys with unit, range and source) and presets; a
+ * vehicle asks for capabilities (TM_GC_*), never compares the ops by identity.
  */
 typedef struct tm_ground_ops {
-    const char *name;
+    const char *name;                 /**< "rigid", "soft" */
+    unsigned caps;                    /**< TM_GC_* bits */
+    size_t params_size;               /**< bytes of its parameter struct (<= TM_GROUND_PARAMS_MAX) */
+    const tm_param_def *params;       /**< [ground] numeric keys */
+    size_t n_params;
+    const char *preset_key;           /**< the [ground] key naming a preset ("soil"), NULL: none */
+    const char *const *presets;       /**< preset names, NULL-terminated ("custom": give the
+                                           required keys); NULL: none */
+    const char *default_preset;
+    /** Fill params with the defaults or a preset (TM_EINVAL for an unknown name). */
+    tm_status (*preset)(const char *name, void *params);
+    /** Keys a preset needs from the configuration (NULL-terminated; NULL: none). */
+    const char *const *(*required)(const char *preset);
     void (*normal)(const void *ground, const tm_contact *c, double delta, double rate,
                    double zmax, tm_normal *out);
     double (*shear)(const void *ground, const tm_contact *c, double normal, double j);
+    /** Largest friction coefficient a plate b x l [m] carrying W [N] can develop (Coulomb mu
+     *  on rigid ground; the Mohr–Coulomb limit (c b l + W tan phi) / W on soil, [C] eq. 4.4
+     *  at full shear displacement). */
+    double (*mu_max)(const void *ground, double b, double l, double W);
 } tm_ground_ops;
+
+/** tm_ground_ops.caps bits. */
+enum {
+    TM_GC_RIGID = 1u << 0,      /**< non-deforming surface (penalty contact, Coulomb friction) */
+    TM_GC_DEFORMABLE = 1u << 1, /**< sinkage, compaction resistance, soil memory */
+    TM_GC_FRICTION = 1u << 2    /**< has its own friction law a tyre model would duplicate */
+};
+
+#define TM_GROUND_PARAMS_MAX 256
+
+/** Look up a ground model by name ("rigid", "soft"); NULL if unknown. */
+const tm_ground_ops *tm_ground_find(const char *name);
+/** Registered ground model i (0, 1, ... until NULL). */
+const tm_ground_ops *tm_ground_at(size_t i);
+/** Registered ground names, comma separated (for messages). */
+const char *tm_ground_names(void);
 
 extern const tm_ground_ops tm_ground_rigid_ops; /**< params: tm_rigid_ground */
 extern const tm_ground_ops tm_ground_soil_ops;  /**< params: tm_soil */
@@ -125,8 +189,6 @@ double tm_bekker_static_sinkage(const tm_soil *soil, double b, double l, double 
 double tm_janosi_shear(const tm_soil *soil, double p, double j);
 
 /* ================================================================ vehicle models */
-
-struct tm_maneuver;
 
 /** Shape of a command's time profile (tm_command_level). */
 typedef enum tm_shape {
@@ -155,10 +217,45 @@ typedef struct tm_command {
     double kin_radius;   /**< kinematic turning radius of the reference point at full
                               command [m] (INFINITY: straight) */
     double kin_yaw_rate; /**< kinematic yaw rate at full command [rad/s] (0: straight) */
+    /* speed profile (quasi-steady manoeuvres): the commanded speed rises linearly */
+    double speed_rate;   /**< commanded acceleration after t_speed [m/s^2] (0: constant speed) */
+    double t_speed;      /**< start of the speed ramp [s] */
+    double speed_max;    /**< the ramp ends at this speed [m/s] (speed_rate > 0) */
 } tm_command;
 
 /** Level of the command profile at time t, in [0, 1]; *rate (optional) gets d/dt [1/s]. */
 double tm_command_level(const tm_command *cmd, double t, double *rate);
+/** Commanded forward speed at time t [m/s]: cmd->speed, plus speed_rate (t - t_speed) after
+ *  t_speed up to speed_max when speed_rate > 0. */
+double tm_command_speed(const tm_command *cmd, double t);
+
+/** What a manoeuvre asks of the vehicle (tm_maneuver_ops.mode). */
+typedef enum tm_drive_mode {
+    TM_MODE_STRAIGHT = 0,        /**< no steering input */
+    TM_MODE_FRONT_MAX = 1,       /**< front wheels to their largest angle */
+    TM_MODE_ARTICULATED_MAX = 2, /**< front wheels and articulation to their largest angles */
+    TM_MODE_SIDE_RATIO = 3,      /**< skid steering: inner / outer drive speed ratio */
+    TM_MODE_STEERING_WHEEL = 4,  /**< a steering-wheel angle (front steering system) */
+    TM_MODE_COUNT = 5
+} tm_drive_mode;
+
+/** The request a manoeuvre hands to the vehicle's command() op. */
+typedef struct tm_drive_request {
+    const char *maneuver;  /**< its name (for messages) */
+    tm_drive_mode mode;
+    int direction;         /**< +1 left, -1 right */
+    double speed;          /**< forward speed [m/s] (skid steering: rim / belt speed of the
+                                outer side when drive_omega is 0) */
+    double ramp_time;      /**< commands rise (cubic STEP) from 0 over this time [s] */
+    double step_start, step_end; /**< skid steering: the drive input's cubic STEP from
+                                step_start to step_end [s] ([C] §3: 1 s, 3 s); NaN: the
+                                vehicle's default */
+    double drive_omega;    /**< skid steering: outer drive speed [rad/s]; 0: speed / radius */
+    double side_ratio;     /**< TM_MODE_SIDE_RATIO: inner / outer drive speed [-] */
+    int ratio_given;       /**< 1: side_ratio is the user's (range-checked by the vehicle);
+                                0: the manoeuvre's own (unilateral 0, pivot -1) */
+    double sw_angle;       /**< TM_MODE_STEERING_WHEEL: steering-wheel angle [rad], > 0 */
+} tm_drive_request;
 
 /** Everything a right-hand side may look at besides the state. Read-only during a run. */
 typedef struct tm_env {
@@ -169,6 +266,14 @@ typedef struct tm_env {
     double x0, y0, heading0;      /**< start pose of the reference point [m, m, rad] */
     double gravity;               /**< [m/s^2], 9.81 */
 } tm_env;
+
+/** A named time series (a trajectory column): name as in the CSV header (the unit in the
+ *  name: "load_left_N"), SI unit and a one-line description. */
+typedef struct tm_channel_def {
+    const char *name;
+    const char *unit;
+    const char *description;
+} tm_channel_def;
 
 /** Most vehicle-specific trajectory columns a model may add (tm_vehicle_ops.columns). */
 #define TM_EXTRA_MAX 24
@@ -217,15 +322,6 @@ typedef struct tm_vehicle_out {
     double extra[TM_EXTRA_MAX];
 } tm_vehicle_out;
 
-/** A named numeric parameter of a model, with its unit, range and source. */
-typedef struct tm_param_def {
-    const char *key;     /**< INI key in [vehicle] */
-    const char *unit;    /**< e.g. "kg" */
-    double lo, hi;       /**< valid range (inclusive) */
-    const char *source;  /**< "published [T]", "derived (docs/vehicles.md)", "assumed" */
-    size_t offset;       /**< offset of the double in the model's parameter struct */
-} tm_param_def;
-
 /** Vehicle-model interface (an implementation is a static const instance). */
 typedef struct tm_vehicle_ops {
     const char *name;                                   /**< "tractor", ... */
@@ -245,15 +341,17 @@ typedef struct tm_vehicle_ops {
      *  quantities (loads, sinkage), which cost a force evaluation. */
     void (*outputs)(const void *params, const tm_env *env, double t, const double *y,
                     const double *ydot, int full, tm_vehicle_out *out);
-    /** Commands (and kinematic radius and yaw rate) for a manoeuvre. TM_EINVAL with a
-     *  message naming the manoeuvre (or value) and what the model accepts otherwise. */
-    tm_status (*command)(const void *params, const struct tm_maneuver *man, tm_command *cmd,
+    /** Commands (and kinematic radius and yaw rate) for a manoeuvre's request; called only
+     *  for the modes the model lists in `modes`. TM_EINVAL with a message naming the value
+     *  and its valid range when the model cannot do it. */
+    tm_status (*command)(const void *params, const tm_drive_request *req, tm_command *cmd,
                          tm_error *err);
     /** Half the largest lateral and longitudinal extent from the reference point [m]. */
     void (*extent)(const void *params, double *front, double *rear, double *half_width);
-    /** Names of the model's extra trajectory columns (tm_vehicle_out.extra), *n of them
-     *  (<= TM_EXTRA_MAX), with units in the names ("fy_fl_N"); NULL: none. */
-    const char *const *(*columns)(const void *params, size_t *n);
+    /** The model's extra trajectory columns (tm_vehicle_out.extra[i] is column i), *n of
+     *  them (<= TM_EXTRA_MAX), each with its name (unit in the name, "fy_fl_N"), unit and
+     *  description; NULL: none. */
+    const struct tm_channel_def *(*columns)(const void *params, size_t *n);
     /** Non-numeric [vehicle] keys the model accepts (NULL-terminated; NULL: none). */
     const char *const *text_keys;
     /** Read the text keys from cfg (e.g. a .tir file, relative to the file that names it);
@@ -261,6 +359,8 @@ typedef struct tm_vehicle_ops {
     tm_status (*configure)(void *params, const tm_config *cfg, tm_error *err);
     /** Capabilities (TM_VF_* bits): which metric groups apply. */
     unsigned features;
+    /** The drive modes command() accepts (bit 1u << mode per tm_drive_mode). */
+    unsigned modes;
 } tm_vehicle_ops;
 
 /** tm_vehicle_ops.features bits. */
@@ -281,58 +381,83 @@ extern const tm_vehicle_ops tm_loader_ops;    /**< vehicle/loader.c, [L], [U] */
 extern const tm_vehicle_ops tm_crawler_ops;   /**< vehicle/crawler.c, [C] */
 extern const tm_vehicle_ops tm_ackermann_ops; /**< vehicle/ackermann.c, [S], [P] */
 
-/** Largest inner front wheel angle and articulation angle of the tractor [rad]. */
-void tm_tractor_limits(const void *params, double *steer_max, double *artic_max);
-/** Kinematic turning radius of the tractor's reference point for a front wheel angle at
- *  the axle centre delta and articulation phi [m] ([T] eq. 12 in steady form). */
-double tm_tractor_kinematic_radius(const void *params, double delta, double phi);
+/* ================================================================ manoeuvres */
 
-/** Centre front-wheel angle [rad] at which the inner front wheel of the tractor stands at
- *  inner [rad] with articulation phi (ideal Ackermann about the kinematic centre). */
-double tm_tractor_centre_angle(const void *params, double inner, double phi);
+struct tm_trial_samples;
+struct tm_metric_sink;
+
+/** Where a manoeuvre starts and what road it needs (tm_maneuver_ops.start). */
+typedef struct tm_start {
+    double x0, y0, heading0; /**< start pose of the reference point [m, m, rad] */
+    double need_length;      /**< road length the nominal manoeuvre needs [m] */
+    double need_width;       /**< road width it needs [m] */
+    double duration;         /**< expected duration [s] (sizes the solver's max_time) */
+} tm_start;
+
+/**
+ * Manoeuvre interface (an implementation is a static const instance; tm_maneuver_find
+ * finds it by its INI word, "[maneuver] type = NAME"). A manoeuvre owns its [maneuver] keys
+ * (one table: set-up checks, per-trial draws and the docs), asks the vehicle for commands
+ * through a tm_drive_request, places the vehicle and sizes the road, says when the run
+ * ends, and defines and computes its metrics (by name, unit and description).
+ */
+typedef struct tm_maneuver_ops {
+    const char *name;            /**< INI word: "straight", "turn_front", ... */
+    const char *description;     /**< one line for help texts and the docs */
+    tm_drive_mode mode;          /**< what it asks of the vehicle */
+    unsigned flags;              /**< TM_MAN_* bits */
+    size_t params_size;          /**< bytes of its parameter struct (<= TM_MANEUVER_PARAMS_MAX) */
+    const tm_param_def *keys;    /**< its numeric [maneuver] keys */
+    size_t n_keys;
+    /** Non-numeric [maneuver] keys it reads (NULL-terminated; NULL: none). */
+    const char *const *text_keys;
+    /** Fill the parameter struct with the defaults of the keys not given. */
+    void (*defaults)(void *params);
+    /** After the numeric keys: read the text keys and check across keys (e.g. step_start
+     *  with step_end); NULL: nothing to do. */
+    tm_status (*configure)(void *params, const tm_config *cfg, tm_error *err);
+    /** The request to the vehicle. */
+    void (*request)(const void *params, tm_drive_request *req);
+    /** Adjust the vehicle's commands (the manoeuvre's own time profile, a speed ramp);
+     *  NULL: the vehicle's profile. */
+    void (*profile)(const void *params, tm_command *cmd);
+    /** Start pose, road needs and duration, from the commands and the vehicle's extent
+     *  (front, rear, half width about the reference point [m]). */
+    void (*start)(const void *params, const tm_command *cmd, double front, double rear,
+                  double half_width, tm_start *st);
+    /** Root function: the run ends where it crosses zero (CVODE root finding). */
+    double (*stop)(const void *params, const tm_env *env, double t, const double *y);
+    /** Its metrics, in the order of metrics.json; tm_metric_def.needs filters them by the
+     *  vehicle's features. */
+    const struct tm_metric_def *const *metrics;
+    size_t n_metrics;
+    /** The metrics a study reports (defined for every trial), in their order: names of
+     *  `metrics`, NULL-terminated. */
+    const char *const *study;
+    /** 0 to leave metric `name` out of the study list for this vehicle (features), e.g. a
+     *  braked side's undefined slip; NULL: keep all. */
+    int (*in_study)(const void *params, unsigned features, const char *name);
+    /** Compute the metrics from the samples into the sink (tm_metric_put). */
+    void (*compute)(const void *params, const struct tm_trial_samples *smp,
+                    struct tm_metric_sink *out);
+} tm_maneuver_ops;
+
+/** tm_maneuver_ops.flags bits. */
+enum {
+    TM_MAN_CIRCLES = 1u << 0  /**< drives circles: half-turn radii and drifts in the result */
+};
+
+#define TM_MANEUVER_PARAMS_MAX 512
+
+/** Look up a manoeuvre by name; NULL if unknown. */
+const tm_maneuver_ops *tm_maneuver_find(const char *name);
+/** Registered manoeuvre i (0, 1, ... until NULL), in registry order. */
+const tm_maneuver_ops *tm_maneuver_at(size_t i);
+/** Names of the manoeuvres a vehicle model can do ("straight, turn_front or
+ *  turn_articulated") into buf. */
+void tm_maneuver_names_for(const tm_vehicle_ops *vehicle, char *buf, size_t len);
 
 /* ================================================================ trials */
-
-/** Manoeuvres of SPEC §3-4. */
-typedef enum tm_maneuver_type {
-    TM_MANEUVER_STRAIGHT = 0,        /**< straight-line offset test */
-    TM_MANEUVER_TURN_FRONT = 1,      /**< tractor: maximum front-wheel angle, `turns` turns */
-    TM_MANEUVER_TURN_ARTICULATED = 2,/**< tractor: maximum front angle plus maximum articulation */
-    TM_MANEUVER_UNILATERAL = 3,      /**< skid steering: the inner side stopped (braked) */
-    TM_MANEUVER_PIVOT = 4,           /**< skid steering: sides counter-rotating at equal speed */
-    TM_MANEUVER_DIFFERENTIAL = 5,    /**< skid steering: inner/outer speed ratio speed_ratio */
-    TM_MANEUVER_RAMP_STEER = 6,      /**< front steering: steering wheel ramps to sw_angle and back */
-    TM_MANEUVER_COUNT = 7
-} tm_maneuver_type;
-
-/** INI word of a manoeuvre ("straight", "turn_front", ...), NULL when out of range. */
-const char *tm_maneuver_name(tm_maneuver_type type);
-/** 1 for the manoeuvres that turn in circles (turning-test metrics), else 0. */
-int tm_maneuver_is_turn(tm_maneuver_type type);
-
-typedef struct tm_maneuver {
-    tm_maneuver_type type;
-    double speed;               /**< [m/s], > 0 (skid steering: rim / belt speed of the
-                                     outer side when drive_omega is not given) */
-    double distance;            /**< straight: distance to drive [m] */
-    double turns;               /**< turning tests: number of full turns */
-    double initial_heading;     /**< straight: heading error at the start [rad] */
-    double lateral_offset;      /**< straight: lateral offset of the CG from the line [m] */
-    int direction;              /**< turning tests: +1 left, -1 right */
-    double start_x;             /**< distance of the reference point from the road start [m] */
-    double ramp_time;           /**< commands rise (cubic STEP) from 0 over this time [s] */
-    double step_start, step_end;/**< skid steering: the drive input's cubic STEP runs from
-                                     step_start to step_end [s] (SPEC §3.3: 1 s, 3 s); NaN:
-                                     the vehicle's default */
-    double drive_omega;         /**< skid steering: outer drive speed [rad/s] (SPEC §3.3:
-                                     4.5); 0: speed / drive radius */
-    double speed_ratio;         /**< differential: inner / outer drive speed, [-1, 1) */
-    double sw_angle;            /**< ramp_steer: peak steering-wheel angle [rad] (70 deg) */
-    double sw_rate;             /**< ramp_steer: steering-wheel rate of the ramps [rad/s] */
-    double hold_time;           /**< ramp_steer: time at the peak angle [s] */
-    double steer_start;         /**< ramp_steer: straight running before the ramp [s] */
-    double settle_time;         /**< ramp_steer: running after the return to 0 [s] */
-} tm_maneuver;
 
 /** Solver settings. */
 typedef struct tm_solver_opts {
@@ -351,7 +476,10 @@ typedef struct tm_trial_setup tm_trial_setup;
  *  [study] section is left to the Monte Carlo engine. */
 tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **setup, tm_error *err);
 void tm_trial_setup_free(tm_trial_setup *setup);
-const tm_maneuver *tm_trial_setup_maneuver(const tm_trial_setup *setup);
+/** The set-up's manoeuvre (its name: tm_trial_setup_maneuver(s)->name). */
+const tm_maneuver_ops *tm_trial_setup_maneuver(const tm_trial_setup *setup);
+/** The set-up's vehicle model. */
+const tm_vehicle_ops *tm_trial_setup_vehicle(const tm_trial_setup *setup);
 const char *tm_trial_setup_vehicle_name(const tm_trial_setup *setup);
 uint64_t tm_trial_setup_seed(const tm_trial_setup *setup);
 
@@ -370,40 +498,25 @@ const tm_road_spec *tm_trial_setup_road(const tm_trial_setup *setup);
  *  a trial's draws). */
 void tm_trial_work_reset(tm_trial_work *work);
 /** Set one value for the next trials of this worker (a Monte Carlo draw): any [vehicle]
- *  parameter, [maneuver] initial_heading_deg / lateral_offset / speed / speed_ratio /
- *  drive_omega / sw_angle_deg (the model's commands are derived again), [ground] mu, K and
- *  the soil values, [road] gd0 (rescales the field). TM_EINVAL naming the key and its
- *  range otherwise. */
+ *  parameter, the manoeuvre's keys marked TM_PARAM_PER_TRIAL (the commands and the start
+ *  pose are derived again), the ground model's parameters, [road] gd0 (rescales the
+ *  field). The ranges are those of the set-up (one table each). TM_EINVAL naming the key
+ *  and its range otherwise. */
 tm_status tm_trial_work_set(tm_trial_work *work, const char *section, const char *key,
                             double value, tm_error *err);
 
-/** Metric names of SPEC §3-4, in a fixed order; values NaN when not applicable. */
-enum tm_metric_id {
-    TM_M_OFFSET_FRONT, TM_M_OFFSET_REAR, TM_M_DEV_FRONT, TM_M_DEV_REAR,
-    TM_M_SPEED_MAX, TM_M_SPEED_MIN, TM_M_SPEED_MEAN, TM_M_SPEED_STD,
-    TM_M_RADIUS_MEAN, TM_M_RADIUS_FIT, TM_M_DRIFT_MEAN,
-    TM_M_SLIP_INNER, TM_M_SLIP_OUTER, TM_M_TORQUE_INNER, TM_M_TORQUE_OUTER,
-    TM_M_SLIP_LEFT, TM_M_SLIP_RIGHT, TM_M_TORQUE_LEFT, TM_M_TORQUE_RIGHT,
-    TM_M_SINKAGE_MEAN, TM_M_AWZ, TM_M_DISTANCE, TM_M_TIME,
-    /* skid steering (issue #6) */
-    TM_M_YAW_RATE_MEAN, TM_M_STEER_MOMENT, TM_M_PIVOT_TIME_360,
-    TM_M_PRESSURE_LEFT, TM_M_PRESSURE_RIGHT, TM_M_PRESSURE_INNER, TM_M_PRESSURE_OUTER,
-    /* front steering, ramp_steer (issue #6) */
-    TM_M_YAW_RATE_MAX, TM_M_LAT_ACC_MAX, TM_M_SLIP_ANGLE_MAX, TM_M_FY_MAX, TM_M_MZ_MAX,
-    TM_M_RACK_FORCE_MAX, TM_M_SW_TORQUE_MAX,
-    TM_M_COUNT
-};
-/** JSON name of metric i ("offset_front_m", ...). */
-const char *tm_metric_name(int i);
-
-/** A named result: its JSON / CSV name, SI unit ("m", "m/s", "-", "%") and a one-line
- *  description for people (axis labels, docs). */
+/** A named result: its JSON / CSV name, SI unit ("m", "m/s", "-", "%"), a one-line
+ *  description for people (axis labels, docs) and the vehicle features (TM_VF_* bits) it
+ *  needs (0: any vehicle). */
 typedef struct tm_metric_def {
     const char *name;        /**< "offset_front_m" */
     const char *unit;        /**< "m" */
     const char *description; /**< "lateral offset of the front axle centre from the line" */
+    unsigned needs;          /**< TM_VF_* bits the vehicle must have */
 } tm_metric_def;
 
+/** Most metrics one manoeuvre may define. */
+#define TM_METRIC_MAX 64
 
 /** Up to this many half-turn radii / drifts are reported. */
 #define TM_MAX_HALF_TURNS 16
@@ -412,7 +525,8 @@ typedef struct tm_metric_def {
 typedef struct tm_trial_result {
     tm_status status;                 /**< TM_OK or the failure */
     char message[512];                /**< failure message (time and cause) */
-    double metric[TM_M_COUNT];        /**< metrics, NaN where not applicable */
+    double metric[TM_METRIC_MAX];     /**< metric i of tm_trial_setup_result_metric(), NaN
+                                           where not computed */
     size_t n_radius;                  /**< half-turn radii found */
     double radius[TM_MAX_HALF_TURNS]; /**< peak-to-trough half-turn radii [m] */
     size_t n_drift;
@@ -422,9 +536,10 @@ typedef struct tm_trial_result {
     size_t n_samples;                 /**< trajectory samples (if recorded) */
 } tm_trial_result;
 
-/** The metrics a set-up yields (by manoeuvre and the vehicle's features), in the enum's
- *  order: ids[0..return-1] (max >= TM_M_COUNT is always enough). */
-size_t tm_trial_setup_metrics(const tm_trial_setup *setup, int *ids, size_t max);
+/** Every metric a trial of this set-up computes (the manoeuvre's, filtered by the vehicle's
+ *  features), in the order of metrics.json: result->metric[i] is metric i. */
+size_t tm_trial_setup_result_count(const tm_trial_setup *setup);
+const tm_metric_def *tm_trial_setup_result_metric(const tm_trial_setup *setup, size_t i);
 
 /** The metrics a study reports for this set-up: defined (finite) for every successful
  *  trial, in a fixed order; i < tm_trial_setup_metric_count(). */
@@ -437,14 +552,17 @@ double tm_trial_metric_value(const tm_trial_setup *setup, const tm_trial_result 
 double tm_trial_result_get(const tm_trial_setup *setup, const tm_trial_result *r,
                            const char *name);
 
-/** Common trajectory columns (trajectory.csv starts with these; then the vehicle's
- *  tm_trial_setup_columns() extra columns). */
+/** Common trajectory columns (trajectory.csv starts with these; then the vehicle's extra
+ *  columns): t_s, then the tm_vehicle_out fields of tm_vehicle_channels(). */
 #define TM_TRAJ_COLUMNS 20
-const char *tm_traj_column(int i);
-/** All trajectory columns of a set-up (common + the vehicle's): *n of them. Column i's
- *  name for i < *n. Rows recorded by tm_trial_run have *n doubles. */
-const char *tm_trial_setup_column(const tm_trial_setup *setup, size_t i);
+/** The common trajectory columns with name, unit and description (i < TM_TRAJ_COLUMNS). */
+const tm_channel_def *tm_traj_channel(size_t i);
+/** All trajectory columns of a set-up (common + the vehicle's), i < ncolumns; rows
+ *  recorded by tm_trial_run have tm_trial_setup_ncolumns() doubles. */
+const tm_channel_def *tm_trial_setup_channel(const tm_trial_setup *setup, size_t i);
 size_t tm_trial_setup_ncolumns(const tm_trial_setup *setup);
+/** Index of the set-up's trajectory column called name, or -1. */
+long tm_trial_setup_column_index(const tm_trial_setup *setup, const char *name);
 
 /**
  * Run trial (seed, trial): generate the road from the setup's plan with the worker's
@@ -468,6 +586,24 @@ tm_status tm_trial_write_trajectory(const tm_trial_setup *setup, const char *pat
                                     const double *rec, size_t nrec, tm_error *err);
 
 /* ================================================================ metrics helpers */
+
+/** The samples a manoeuvre's compute() reads: the vehicle's outputs at every output time
+ *  (250 Hz; the contact quantities, e.g. loads and sinkage, only at 50 Hz, NaN between). */
+typedef struct tm_trial_samples {
+    size_t n;                  /**< samples */
+    const double *t;           /**< time [s] of each */
+    const tm_vehicle_out *out; /**< outputs at each */
+    double dt;                 /**< sample interval [s] */
+    unsigned features;         /**< the vehicle's TM_VF_* bits */
+    const tm_env *env;         /**< start pose and commands of the run */
+    double *scratch;           /**< 3 n doubles of work space */
+    tm_trial_result *result;   /**< for the half-turn radii and drifts (TM_MAN_CIRCLES) */
+} tm_trial_samples;
+
+/** Where compute() puts its metrics. */
+typedef struct tm_metric_sink tm_metric_sink;
+/** Store metric `name` (one of the manoeuvre's metric names; others are ignored). */
+void tm_metric_put(tm_metric_sink *sink, const char *name, double value);
 
 /** Speed statistics: max, min, mean, standard deviation of v[0..n-1]. */
 void tm_speed_stats(const double *v, size_t n, double *max, double *min, double *mean,
