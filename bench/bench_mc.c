@@ -52,8 +52,8 @@ static tm_status trial(void *u, void *w, uint64_t seed, uint64_t i, const double
     }
     tm_trial_result r;
     tm_trial_run(c->setup, w, seed, i, &r, NULL, NULL);
-    m[0] = r.metric[TM_M_DEV_FRONT];
-    m[1] = r.metric[TM_M_OFFSET_REAR];
+    m[0] = tm_trial_result_get(&r, "deviation_front_pct");
+    m[1] = tm_trial_result_get(&r, "offset_rear_m");
     long long t1 = thread_ns();
     atomic_fetch_add(&c->ode_ns, (long long)(r.cpu_s * 1e9));
     atomic_fetch_add(&c->total_ns, t1 - t0);

@@ -74,7 +74,7 @@ static void run_free(run_out *o)
 static size_t col(const run_out *o, const char *name)
 {
     for (size_t i = 0; i < o->ncol; i++)
-        if (!strcmp(tm_trial_setup_column(o->s, i), name))
+        if (!strcmp(tm_trial_setup_channel(o->s, i)->name, name))
             return i;
     fail_msg("no column %s", name);
     return 0;
@@ -139,8 +139,9 @@ static void test_static_equilibrium_and_outputs(void **state)
     env.ground_params = &rg;
     env.gravity = 9.81;
     env.x0 = 6.0;
-    tm_maneuver man = {0};
-    man.type = TM_MANEUVER_STRAIGHT;
+    tm_drive_request man = {0};
+    man.maneuver = "straight";
+    man.mode = TM_MODE_STRAIGHT;
     man.speed = 13.889;
     man.direction = 1;
     env.cmd.speed = man.speed;
@@ -182,10 +183,12 @@ static void test_static_equilibrium_and_outputs(void **state)
     assert_int_equal(ops->rhs(params, &env, 0.0, y, yd), 0);
     ops->outputs(params, &env, 0.0, y, yd, 1, &o);
     size_t nc = 0;
-    const char *const *names = ops->columns(params, &nc);
+    const tm_channel_def *names = ops->columns(params, &nc);
     assert_int_equal(nc, 21);
-    assert_string_equal(names[0], "sw_angle_rad");
-    assert_string_equal(names[20], "sw_torque_Nm");
+    assert_string_equal(names[0].name, "sw_angle_rad");
+    assert_string_equal(names[0].unit, "rad");
+    assert_string_equal(names[20].name, "sw_torque_Nm");
+    assert_string_equal(names[20].unit, "N m");
     double fm = 0, mm = 0, am = 0;
     for (int i = 0; i < 4; i++) {
         am = fmax(am, fabs(o.extra[3 + i]));
@@ -249,11 +252,11 @@ static void test_mirror_symmetry(void **state)
         assert_true(peak > 0.0);
         assert_true(diff <= 2e-3 * peak);
     }
-    const int ids[] = {TM_M_YAW_RATE_MAX, TM_M_LAT_ACC_MAX, TM_M_SLIP_ANGLE_MAX, TM_M_FY_MAX,
-                       TM_M_MZ_MAX, TM_M_RACK_FORCE_MAX, TM_M_SW_TORQUE_MAX};
+    const char *const ids[] = {"yaw_rate_max_radps", "lat_acc_max_mps2", "slip_angle_max_rad", "fy_max_N",
+                       "mz_max_Nm", "rack_force_max_N", "sw_torque_max_Nm"};
     for (size_t k = 0; k < sizeof ids / sizeof *ids; k++) {
-        double a = L.r.metric[ids[k]], b = R.r.metric[ids[k]];
-        print_message("  %-20s left %.6g right %.6g\n", tm_metric_name(ids[k]), a, b);
+        double a = tm_trial_result_get(&L.r, ids[k]), b = tm_trial_result_get(&R.r, ids[k]);
+        print_message("  %-20s left %.6g right %.6g\n", ids[k], a, b);
         assert_true(a > 0.0);
         assert_double_equal(a, b, 2e-3 * a);
     }
@@ -312,16 +315,16 @@ static void test_straight_flat(void **state)
     }
     double fy = fmax(col_max_abs(&o, "fy_fl_N"), col_max_abs(&o, "fy_rl_N"));
     print_message("flat straight: offset %.2e m over %.1f m, |Fy| <= %.1f N (Fz %.0f N), slip %.4f\n",
-                  o.r.metric[TM_M_OFFSET_FRONT], o.r.metric[TM_M_DISTANCE], fy, fz, o.r.metric[TM_M_SLIP_LEFT]);
+                  tm_trial_result_get(&o.r, "offset_front_m"), tm_trial_result_get(&o.r, "distance_m"), fy, fz, tm_trial_result_get(&o.r, "slip_left"));
     assert_true(fy < 0.02 * fz);
-    assert_true(fabs(o.r.metric[TM_M_OFFSET_FRONT]) < 1e-3);
-    assert_true(fabs(o.r.metric[TM_M_OFFSET_REAR]) < 1e-3);
+    assert_true(fabs(tm_trial_result_get(&o.r, "offset_front_m")) < 1e-3);
+    assert_true(fabs(tm_trial_result_get(&o.r, "offset_rear_m")) < 1e-3);
     assert_true(col_max_abs(&o, "heading_rad") < 1e-5);
-    assert_double_equal(o.r.metric[TM_M_SPEED_MEAN], 13.889, 0.01);
+    assert_double_equal(tm_trial_result_get(&o.r, "speed_mean_mps"), 13.889, 0.01);
     /* the driven rear wheels slip a little forward to carry rolling resistance and drag */
-    double sl = o.r.metric[TM_M_SLIP_LEFT];
+    double sl = tm_trial_result_get(&o.r, "slip_left");
     assert_true(sl > 0.0 && sl < 0.02);
-    assert_double_equal(sl, o.r.metric[TM_M_SLIP_RIGHT], 1e-6);
+    assert_double_equal(sl, tm_trial_result_get(&o.r, "slip_right"), 1e-6);
     run_free(&o);
 }
 
@@ -349,8 +352,8 @@ static void test_steady_lateral_acceleration(void **state)
         worst = fmax(worst, fabs(alat - ur) / ur);
         n++;
     }
-    double alat_max = o.r.metric[TM_M_LAT_ACC_MAX], r_max = o.r.metric[TM_M_YAW_RATE_MAX];
-    double v = o.r.metric[TM_M_SPEED_MEAN];
+    double alat_max = tm_trial_result_get(&o.r, "lat_acc_max_mps2"), r_max = tm_trial_result_get(&o.r, "yaw_rate_max_radps");
+    double v = tm_trial_result_get(&o.r, "speed_mean_mps");
     print_message("steady hold: |a - u r| / (u r) <= %.3f %% over %zu samples; peaks a %.3f m/s^2, u r %.3f m/s^2\n",
                   100 * worst, n, alat_max, v * r_max);
     assert_true(n > 80);
@@ -371,18 +374,18 @@ static void test_columns_match_metrics(void **state)
     (void)state;
     run_out o;
     run_cfg(config_of(RAMP_INI, 1, NULL), &o);
-    struct { int id; const char *cols[4]; } m[] = {
-        {TM_M_FY_MAX, {"fy_fl_N", "fy_fr_N", "fy_rl_N", "fy_rr_N"}},
-        {TM_M_MZ_MAX, {"mz_fl_Nm", "mz_fr_Nm", "mz_rl_Nm", "mz_rr_Nm"}},
-        {TM_M_SLIP_ANGLE_MAX, {"alpha_fl_rad", "alpha_fr_rad", "alpha_rl_rad", "alpha_rr_rad"}},
-        {TM_M_RACK_FORCE_MAX, {"rack_force_N", NULL, NULL, NULL}},
-        {TM_M_SW_TORQUE_MAX, {"sw_torque_Nm", NULL, NULL, NULL}},
+    struct { const char *id; const char *cols[4]; } m[] = {
+        {"fy_max_N", {"fy_fl_N", "fy_fr_N", "fy_rl_N", "fy_rr_N"}},
+        {"mz_max_Nm", {"mz_fl_Nm", "mz_fr_Nm", "mz_rl_Nm", "mz_rr_Nm"}},
+        {"slip_angle_max_rad", {"alpha_fl_rad", "alpha_fr_rad", "alpha_rl_rad", "alpha_rr_rad"}},
+        {"rack_force_max_N", {"rack_force_N", NULL, NULL, NULL}},
+        {"sw_torque_max_Nm", {"sw_torque_Nm", NULL, NULL, NULL}},
     };
     for (size_t k = 0; k < sizeof m / sizeof *m; k++) {
         double rows = 0.0;
         for (int c = 0; c < 4 && m[k].cols[c]; c++)
             rows = fmax(rows, col_max_abs(&o, m[k].cols[c]));
-        double met = o.r.metric[m[k].id];
+        double met = tm_trial_result_get(&o.r, m[k].id);
         assert_true(met >= rows * (1.0 - 1e-12));
         assert_true(met <= rows * 1.02);
     }

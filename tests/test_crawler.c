@@ -50,7 +50,7 @@ static double column_mean(const tm_trial_setup *s, const double *rec, size_t nre
 {
     size_t nc = tm_trial_setup_ncolumns(s), col = nc;
     for (size_t i = 0; i < nc; i++)
-        if (!strcmp(tm_trial_setup_column(s, i), name))
+        if (!strcmp(tm_trial_setup_channel(s, i)->name, name))
             col = i;
     if (col == nc)
         fail_msg("no trajectory column %s", name);
@@ -84,7 +84,7 @@ static run_out run_cfg(const char *const *a, const char *const *b)
     tm_trial_run(s, w, 1, 0, &o.r, &rec, &nrec);
     if (o.r.status != TM_OK)
         fail_msg("trial failed: %s", o.r.message);
-    int turning = tm_maneuver_is_turn(tm_trial_setup_maneuver(s)->type);
+    int turning = (tm_trial_setup_maneuver(s)->flags & TM_MAN_CIRCLES) != 0;
     double t0 = 3.0; /* the drive's STEP ends at 3 s */
     o.steer_theory = column_mean(s, rec, nrec, "steer_moment_theory_Nm", t0, turning);
     o.steer_lat = column_mean(s, rec, nrec, "steer_moment_Nm", t0, turning);
@@ -113,8 +113,9 @@ static void test_commands(void **state)
     tm_error e;
     tm_crawler_ops.defaults(p);
     assert_int_equal(tm_crawler_ops.prepare(p, &e), TM_OK);
-    tm_maneuver m;
+    tm_drive_request m;
     memset(&m, 0, sizeof m);
+    m.maneuver = "test";
     m.drive_omega = 4.5;
     m.speed = 1.5;
     m.step_start = m.step_end = NAN;
@@ -122,7 +123,7 @@ static void test_commands(void **state)
     tm_command c;
     double w = 4.5, v = RADIUS * w;
 
-    m.type = TM_MANEUVER_STRAIGHT;
+    m.mode = TM_MODE_STRAIGHT;
     assert_int_equal(tm_crawler_ops.command(p, &m, &c, &e), TM_OK);
     assert_double_equal(c.omega_left, w, 0);
     assert_double_equal(c.omega_right, w, 0);
@@ -134,7 +135,8 @@ static void test_commands(void **state)
     assert_double_equal(c.t_on, 1.0, 0);
     assert_double_equal(c.t_full, 3.0, 0);
 
-    m.type = TM_MANEUVER_PIVOT;
+    m.mode = TM_MODE_SIDE_RATIO; /* pivot */
+    m.side_ratio = -1.0;
     assert_int_equal(tm_crawler_ops.command(p, &m, &c, &e), TM_OK);
     assert_double_equal(c.omega_left, -w, 0); /* left turn: the left track inner */
     assert_double_equal(c.omega_right, w, 0);
@@ -142,7 +144,7 @@ static void test_commands(void **state)
     assert_double_equal(c.kin_yaw_rate, 2.0 * v / GAUGE, 1e-12);
     assert_double_equal(c.speed, 0.0, 1e-15);
 
-    m.type = TM_MANEUVER_UNILATERAL;
+    m.side_ratio = 0.0; /* unilateral */
     m.direction = -1;
     assert_int_equal(tm_crawler_ops.command(p, &m, &c, &e), TM_OK);
     assert_double_equal(c.omega_left, w, 0); /* right turn: the right track braked */
@@ -150,9 +152,9 @@ static void test_commands(void **state)
     assert_double_equal(c.kin_radius, 0.5 * GAUGE, 1e-12);
     assert_double_equal(c.kin_yaw_rate, -v / GAUGE, 1e-12);
 
-    m.type = TM_MANEUVER_DIFFERENTIAL;
+    m.ratio_given = 1; /* differential */
     m.direction = 1;
-    m.speed_ratio = 0.5;
+    m.side_ratio = 0.5;
     m.step_start = 0.5;
     m.step_end = 2.0;
     assert_int_equal(tm_crawler_ops.command(p, &m, &c, &e), TM_OK);
@@ -164,10 +166,10 @@ static void test_commands(void **state)
     assert_double_equal(c.t_on, 0.5, 0);
     assert_double_equal(c.t_full, 2.0, 0);
     /* the ends of the valid range: R = B/2 at k = 0 and R = 2B at k = 0.6 */
-    m.speed_ratio = 0.6;
+    m.side_ratio = 0.6;
     assert_int_equal(tm_crawler_ops.command(p, &m, &c, &e), TM_OK);
     assert_double_equal(c.kin_radius, 2.0 * GAUGE, 1e-9);
-    m.speed_ratio = 0.0;
+    m.side_ratio = 0.0;
     assert_int_equal(tm_crawler_ops.command(p, &m, &c, &e), TM_OK);
     assert_double_equal(c.kin_radius, 0.5 * GAUGE, 1e-12);
     /* without drive_omega the outer belt runs at the manoeuvre speed */
@@ -175,13 +177,13 @@ static void test_commands(void **state)
     assert_int_equal(tm_crawler_ops.command(p, &m, &c, &e), TM_OK);
     assert_double_equal(RADIUS * c.omega_right, 1.5, 1e-12);
 
-    m.speed_ratio = 0.7;
+    m.side_ratio = 0.7;
     assert_int_equal(tm_crawler_ops.command(p, &m, &c, &e), TM_EINVAL);
     assert_non_null(strstr(e.message, "speed_ratio = 0.7"));
     assert_non_null(strstr(e.message, "[0, 0.6]"));
-    m.speed_ratio = -0.1;
+    m.side_ratio = -0.1;
     assert_int_equal(tm_crawler_ops.command(p, &m, &c, &e), TM_EINVAL);
-    m.type = TM_MANEUVER_TURN_FRONT;
+    m.mode = TM_MODE_FRONT_MAX;
     assert_int_equal(tm_crawler_ops.command(p, &m, &c, &e), TM_EINVAL);
     assert_non_null(strstr(e.message, "not a manoeuvre of the crawler"));
 }
@@ -215,24 +217,24 @@ static void test_mirror_symmetry(void **state)
     const char *const l[] = {"maneuver.type=differential", "maneuver.speed_ratio=0.5", "maneuver.direction=left", NULL};
     const char *const r[] = {"maneuver.type=differential", "maneuver.speed_ratio=0.5", "maneuver.direction=right", NULL};
     run_out L = run_cfg(FLAT_TURN, l), R = run_cfg(FLAT_TURN, r);
-    const double *a = L.r.metric, *b = R.r.metric;
+    const tm_trial_result *a = &L.r, *b = &R.r;
     print_message("mirror: radius %.5f / %.5f m, yaw %.5f / %.5f rad/s, slip inner %.5f / %.5f, outer %.5f / %.5f, "
                   "torque inner %.2f / %.2f N m, outer %.2f / %.2f N m\n",
-                  a[TM_M_RADIUS_MEAN], b[TM_M_RADIUS_MEAN], a[TM_M_YAW_RATE_MEAN], b[TM_M_YAW_RATE_MEAN],
-                  a[TM_M_SLIP_INNER], b[TM_M_SLIP_INNER], a[TM_M_SLIP_OUTER], b[TM_M_SLIP_OUTER],
-                  a[TM_M_TORQUE_INNER], b[TM_M_TORQUE_INNER], a[TM_M_TORQUE_OUTER], b[TM_M_TORQUE_OUTER]);
+                  tm_trial_result_get(a, "radius_mean_m"), tm_trial_result_get(b, "radius_mean_m"), tm_trial_result_get(a, "yaw_rate_mean_radps"), tm_trial_result_get(b, "yaw_rate_mean_radps"),
+                  tm_trial_result_get(a, "slip_inner"), tm_trial_result_get(b, "slip_inner"), tm_trial_result_get(a, "slip_outer"), tm_trial_result_get(b, "slip_outer"),
+                  tm_trial_result_get(a, "torque_inner_Nm"), tm_trial_result_get(b, "torque_inner_Nm"), tm_trial_result_get(a, "torque_outer_Nm"), tm_trial_result_get(b, "torque_outer_Nm"));
     assert_true(L.r.n_radius >= 2 && R.r.n_radius >= 2);
-    assert_double_equal(a[TM_M_RADIUS_MEAN], b[TM_M_RADIUS_MEAN], 1e-3 * a[TM_M_RADIUS_MEAN]);
-    assert_double_equal(a[TM_M_RADIUS_FIT], b[TM_M_RADIUS_FIT], 1e-3 * a[TM_M_RADIUS_FIT]);
-    assert_true(a[TM_M_YAW_RATE_MEAN] > 0.0);
-    assert_double_equal(a[TM_M_YAW_RATE_MEAN], -b[TM_M_YAW_RATE_MEAN], 1e-3 * a[TM_M_YAW_RATE_MEAN]);
-    assert_double_equal(a[TM_M_SLIP_INNER], b[TM_M_SLIP_INNER], 1e-3 * fabs(a[TM_M_SLIP_INNER]));
-    assert_double_equal(a[TM_M_SLIP_OUTER], b[TM_M_SLIP_OUTER], 1e-3 * fabs(a[TM_M_SLIP_OUTER]));
-    assert_double_equal(a[TM_M_TORQUE_INNER], b[TM_M_TORQUE_INNER], 1e-3 * fabs(a[TM_M_TORQUE_INNER]));
-    assert_double_equal(a[TM_M_TORQUE_OUTER], b[TM_M_TORQUE_OUTER], 1e-3 * fabs(a[TM_M_TORQUE_OUTER]));
+    assert_double_equal(tm_trial_result_get(a, "radius_mean_m"), tm_trial_result_get(b, "radius_mean_m"), 1e-3 * tm_trial_result_get(a, "radius_mean_m"));
+    assert_double_equal(tm_trial_result_get(a, "radius_fit_m"), tm_trial_result_get(b, "radius_fit_m"), 1e-3 * tm_trial_result_get(a, "radius_fit_m"));
+    assert_true(tm_trial_result_get(a, "yaw_rate_mean_radps") > 0.0);
+    assert_double_equal(tm_trial_result_get(a, "yaw_rate_mean_radps"), -tm_trial_result_get(b, "yaw_rate_mean_radps"), 1e-3 * tm_trial_result_get(a, "yaw_rate_mean_radps"));
+    assert_double_equal(tm_trial_result_get(a, "slip_inner"), tm_trial_result_get(b, "slip_inner"), 1e-3 * fabs(tm_trial_result_get(a, "slip_inner")));
+    assert_double_equal(tm_trial_result_get(a, "slip_outer"), tm_trial_result_get(b, "slip_outer"), 1e-3 * fabs(tm_trial_result_get(a, "slip_outer")));
+    assert_double_equal(tm_trial_result_get(a, "torque_inner_Nm"), tm_trial_result_get(b, "torque_inner_Nm"), 1e-3 * fabs(tm_trial_result_get(a, "torque_inner_Nm")));
+    assert_double_equal(tm_trial_result_get(a, "torque_outer_Nm"), tm_trial_result_get(b, "torque_outer_Nm"), 1e-3 * fabs(tm_trial_result_get(a, "torque_outer_Nm")));
     /* left and right swap: the left (inner) track of the left turn is the right one of the right turn */
-    assert_double_equal(a[TM_M_SLIP_LEFT], b[TM_M_SLIP_RIGHT], 1e-3 * fabs(a[TM_M_SLIP_LEFT]));
-    assert_double_equal(a[TM_M_STEER_MOMENT], b[TM_M_STEER_MOMENT], 1e-3 * a[TM_M_STEER_MOMENT]);
+    assert_double_equal(tm_trial_result_get(a, "slip_left"), tm_trial_result_get(b, "slip_right"), 1e-3 * fabs(tm_trial_result_get(a, "slip_left")));
+    assert_double_equal(tm_trial_result_get(a, "steering_moment_Nm"), tm_trial_result_get(b, "steering_moment_Nm"), 1e-3 * tm_trial_result_get(a, "steering_moment_Nm"));
 }
 
 static void test_differential_slips(void **state)
@@ -240,25 +242,25 @@ static void test_differential_slips(void **state)
     (void)state;
     const char *const d[] = {"maneuver.type=differential", "maneuver.speed_ratio=0.5", NULL};
     run_out o = run_cfg(FLAT_TURN, d);
-    const double *m = o.r.metric;
+    const tm_trial_result *m = &o.r;
     double Rk = 0.5 * GAUGE * 1.5 / 0.5;
     print_message("differential k = 0.5: radius %.4f m (kinematic %.4f m, fit %.4f m), slip inner %.4f outer %.4f, "
                   "torque inner %.1f outer %.1f N m, yaw %.4f rad/s\n",
-                  m[TM_M_RADIUS_MEAN], Rk, m[TM_M_RADIUS_FIT], m[TM_M_SLIP_INNER], m[TM_M_SLIP_OUTER],
-                  m[TM_M_TORQUE_INNER], m[TM_M_TORQUE_OUTER], m[TM_M_YAW_RATE_MEAN]);
+                  tm_trial_result_get(m, "radius_mean_m"), Rk, tm_trial_result_get(m, "radius_fit_m"), tm_trial_result_get(m, "slip_inner"), tm_trial_result_get(m, "slip_outer"),
+                  tm_trial_result_get(m, "torque_inner_Nm"), tm_trial_result_get(m, "torque_outer_Nm"), tm_trial_result_get(m, "yaw_rate_mean_radps"));
     /* SPEC §3.3: the outer track slips (> 0), the inner track skids (< 0) */
-    assert_true(m[TM_M_SLIP_OUTER] > 0.0);
-    assert_true(m[TM_M_SLIP_INNER] < 0.0);
+    assert_true(tm_trial_result_get(m, "slip_outer") > 0.0);
+    assert_true(tm_trial_result_get(m, "slip_inner") < 0.0);
     /* the outer track drives, the inner one brakes: it is pushed forward by the chassis */
-    assert_true(m[TM_M_TORQUE_OUTER] > 0.0);
-    assert_true(m[TM_M_TORQUE_INNER] < 0.0);
+    assert_true(tm_trial_result_get(m, "torque_outer_Nm") > 0.0);
+    assert_true(tm_trial_result_get(m, "torque_inner_Nm") < 0.0);
     /* slip and skid widen the turn beyond the kinematic radius */
-    assert_true(m[TM_M_RADIUS_MEAN] > Rk);
-    assert_true(m[TM_M_RADIUS_MEAN] < 2.0 * Rk);
+    assert_true(tm_trial_result_get(m, "radius_mean_m") > Rk);
+    assert_true(tm_trial_result_get(m, "radius_mean_m") < 2.0 * Rk);
     /* the slips are the track kinematics: v_outer / v_inner = (1 - s_o) w_o / ((1 - s_i) w_i)
      * must equal (R + B/2) / (R - B/2) at the actual radius (within the circle-fit spread) */
-    double ratio = (1.0 - m[TM_M_SLIP_OUTER]) / ((1.0 - m[TM_M_SLIP_INNER]) * 0.5);
-    double R = m[TM_M_RADIUS_FIT];
+    double ratio = (1.0 - tm_trial_result_get(m, "slip_outer")) / ((1.0 - tm_trial_result_get(m, "slip_inner")) * 0.5);
+    double R = tm_trial_result_get(m, "radius_fit_m");
     assert_double_equal(ratio, (R + 0.5 * GAUGE) / (R - 0.5 * GAUGE), 0.03 * ratio);
     /* steady turning: the yaw moment of the longitudinal forces balances the lateral
      * resistance moment (the moment of all ground forces is I_z dw/dt ~ 0) */
@@ -273,24 +275,24 @@ static void test_pivot(void **state)
      * road (Gd(n0) = 64e-6 m^3) makes it wander a little */
     const char *const d[] = {"maneuver.type=pivot", "maneuver.turns=2", "road.gd0=64e-6", NULL};
     run_out o = run_cfg(FLAT_TURN, d);
-    const double *m = o.r.metric;
-    double t360 = m[TM_M_PIVOT_TIME_360], yaw = m[TM_M_YAW_RATE_MEAN];
+    const tm_trial_result *m = &o.r;
+    double t360 = tm_trial_result_get(m, "pivot_time_360_s"), yaw = tm_trial_result_get(m, "yaw_rate_mean_radps");
     print_message("pivot: radius %.4g m (B/2 = %.3f m), yaw %.4f rad/s, time 360 %.4f s (2 pi / yaw %.4f s), "
                   "slips %.4f / %.4f, torques %.1f / %.1f N m\n",
-                  m[TM_M_RADIUS_MEAN], 0.5 * GAUGE, yaw, t360, 2.0 * M_PI / fabs(yaw), m[TM_M_SLIP_INNER],
-                  m[TM_M_SLIP_OUTER], m[TM_M_TORQUE_INNER], m[TM_M_TORQUE_OUTER]);
+                  tm_trial_result_get(m, "radius_mean_m"), 0.5 * GAUGE, yaw, t360, 2.0 * M_PI / fabs(yaw), tm_trial_result_get(m, "slip_inner"),
+                  tm_trial_result_get(m, "slip_outer"), tm_trial_result_get(m, "torque_inner_Nm"), tm_trial_result_get(m, "torque_outer_Nm"));
     assert_true(o.r.n_radius >= 4);
-    assert_true(m[TM_M_RADIUS_MEAN] < 0.1 * 0.5 * GAUGE);
+    assert_true(tm_trial_result_get(m, "radius_mean_m") < 0.1 * 0.5 * GAUGE);
     assert_true(isfinite(t360));
     assert_double_equal(t360, 2.0 * M_PI / fabs(yaw), 0.03 * t360);
     /* slower than the no-slip kinematics 2 r w / B: both tracks slip */
     assert_true(yaw > 0.0 && yaw < 2.0 * RADIUS * 4.5 / GAUGE);
     /* counter-rotating tracks: opposite torques of equal size, both tracks slip (> 0) */
-    assert_true(m[TM_M_TORQUE_OUTER] > 0.0 && m[TM_M_TORQUE_INNER] < 0.0);
-    assert_double_equal(m[TM_M_TORQUE_OUTER], -m[TM_M_TORQUE_INNER], 0.02 * m[TM_M_TORQUE_OUTER]);
-    assert_true(m[TM_M_SLIP_INNER] > 0.0 && m[TM_M_SLIP_OUTER] > 0.0);
+    assert_true(tm_trial_result_get(m, "torque_outer_Nm") > 0.0 && tm_trial_result_get(m, "torque_inner_Nm") < 0.0);
+    assert_double_equal(tm_trial_result_get(m, "torque_outer_Nm"), -tm_trial_result_get(m, "torque_inner_Nm"), 0.02 * tm_trial_result_get(m, "torque_outer_Nm"));
+    assert_true(tm_trial_result_get(m, "slip_inner") > 0.0 && tm_trial_result_get(m, "slip_outer") > 0.0);
     /* the yaw rate follows from the slips: w = r omega ((1 - s_o) + (1 - s_i)) / B */
-    assert_double_equal(yaw, RADIUS * 4.5 * (2.0 - m[TM_M_SLIP_INNER] - m[TM_M_SLIP_OUTER]) / GAUGE, 0.02 * yaw);
+    assert_double_equal(yaw, RADIUS * 4.5 * (2.0 - tm_trial_result_get(m, "slip_inner") - tm_trial_result_get(m, "slip_outer")) / GAUGE, 0.02 * yaw);
 }
 
 static void test_unilateral(void **state)
@@ -299,19 +301,19 @@ static void test_unilateral(void **state)
     /* high friction and a stiff shear law: close to the kinematic limit R = B/2 */
     const char *const d[] = {"maneuver.type=unilateral", "ground.mu=1.0", "ground.K=0.002", NULL};
     run_out o = run_cfg(FLAT_TURN, d);
-    const double *m = o.r.metric;
+    const tm_trial_result *m = &o.r;
     print_message("unilateral (mu 1.0): radius %.4f m (B/2 = %.3f m), fit %.4f m, slip outer %.4f, "
                   "torque inner %.1f outer %.1f N m\n",
-                  m[TM_M_RADIUS_MEAN], 0.5 * GAUGE, m[TM_M_RADIUS_FIT], m[TM_M_SLIP_OUTER],
-                  m[TM_M_TORQUE_INNER], m[TM_M_TORQUE_OUTER]);
+                  tm_trial_result_get(m, "radius_mean_m"), 0.5 * GAUGE, tm_trial_result_get(m, "radius_fit_m"), tm_trial_result_get(m, "slip_outer"),
+                  tm_trial_result_get(m, "torque_inner_Nm"), tm_trial_result_get(m, "torque_outer_Nm"));
     /* the braked inner track holds the chassis back: its torque opposes the motion */
-    assert_true(m[TM_M_TORQUE_INNER] < 0.0);
-    assert_true(m[TM_M_TORQUE_OUTER] > 0.0);
-    assert_true(isnan(m[TM_M_SLIP_INNER])); /* the braked belt stands still: no slip ratio */
-    assert_true(m[TM_M_SLIP_OUTER] > 0.0);
+    assert_true(tm_trial_result_get(m, "torque_inner_Nm") < 0.0);
+    assert_true(tm_trial_result_get(m, "torque_outer_Nm") > 0.0);
+    assert_true(isnan(tm_trial_result_get(m, "slip_inner"))); /* the braked belt stands still: no slip ratio */
+    assert_true(tm_trial_result_get(m, "slip_outer") > 0.0);
     /* the braked track is pushed forward a little (it skids): R somewhat above B/2 */
-    assert_true(m[TM_M_RADIUS_MEAN] >= 0.5 * GAUGE * 0.98);
-    assert_true(m[TM_M_RADIUS_MEAN] < 1.3 * 0.5 * GAUGE);
+    assert_true(tm_trial_result_get(m, "radius_mean_m") >= 0.5 * GAUGE * 0.98);
+    assert_true(tm_trial_result_get(m, "radius_mean_m") < 1.3 * 0.5 * GAUGE);
 }
 
 static void test_steer_moment_theory(void **state)
@@ -324,19 +326,19 @@ static void test_steer_moment_theory(void **state)
     };
     for (size_t c = 0; c < 3; c++) {
         run_out o = run_cfg(FLAT_TURN, cases[c]);
-        const double *m = o.r.metric;
-        double G = MASS * 9.81, B = GAUGE, L = LENGTH, R = m[TM_M_RADIUS_FIT];
+        const tm_trial_result *m = &o.r;
+        double G = MASS * 9.81, B = GAUGE, L = LENGTH, R = tm_trial_result_get(m, "radius_fit_m");
         double mu = 0.7 / (0.85 + 0.15 * R / B);
         double theory = G * L * mu / 4.0; /* SPEC §3.3: G L mu / 8 per track, two tracks */
-        double ratio = m[TM_M_STEER_MOMENT] / o.steer_theory;
+        double ratio = tm_trial_result_get(m, "steering_moment_Nm") / o.steer_theory;
         print_message("%s %s: steering moment %.1f N m, theory %.1f N m (column %.1f), ratio %.3f; "
                       "outer drive force %.1f N, theory %.1f N\n",
-                      cases[c][0], cases[c][1] ? cases[c][1] : "", m[TM_M_STEER_MOMENT], theory,
+                      cases[c][0], cases[c][1] ? cases[c][1] : "", tm_trial_result_get(m, "steering_moment_Nm"), theory,
                       o.steer_theory, ratio, fmax(o.f_left, o.f_right), o.f_outer_theory);
         /* the trajectory column evaluates the same formula at the instantaneous radius */
         assert_double_equal(o.steer_theory, theory, 0.03 * theory);
         /* the column's mean is the steering-moment metric's source */
-        assert_double_equal(o.steer_lat, m[TM_M_STEER_MOMENT], 0.02 * o.steer_lat);
+        assert_double_equal(o.steer_lat, tm_trial_result_get(m, "steering_moment_Nm"), 0.02 * o.steer_lat);
         assert_true(ratio > 0.5 && ratio < 2.0);
         /* outer track drive force within a factor 2 of F2 = G f/2 + G L mu/(4 B) */
         double f2 = fmax(o.f_left, o.f_right);
@@ -356,41 +358,41 @@ static void test_straight_flat(void **state)
     (void)state;
     const char *const rigid[] = {"ground.model=rigid", NULL};
     run_out o = run_cfg(FLAT_STRAIGHT, rigid);
-    const double *m = o.r.metric;
+    const tm_trial_result *m = &o.r;
     print_message("straight, flat rigid: offsets front %.3g m rear %.3g m, slips %.5f / %.5f, torques %.2f / %.2f N m, "
                   "speed mean %.4f max %.4f m/s\n",
-                  m[TM_M_OFFSET_FRONT], m[TM_M_OFFSET_REAR], m[TM_M_SLIP_LEFT], m[TM_M_SLIP_RIGHT],
-                  m[TM_M_TORQUE_LEFT], m[TM_M_TORQUE_RIGHT], m[TM_M_SPEED_MEAN], m[TM_M_SPEED_MAX]);
-    assert_true(fabs(m[TM_M_OFFSET_FRONT]) < 1e-4);
-    assert_true(fabs(m[TM_M_OFFSET_REAR]) < 1e-4);
-    assert_double_equal(m[TM_M_DISTANCE], 20.0, 0.05);
+                  tm_trial_result_get(m, "offset_front_m"), tm_trial_result_get(m, "offset_rear_m"), tm_trial_result_get(m, "slip_left"), tm_trial_result_get(m, "slip_right"),
+                  tm_trial_result_get(m, "torque_left_Nm"), tm_trial_result_get(m, "torque_right_Nm"), tm_trial_result_get(m, "speed_mean_mps"), tm_trial_result_get(m, "speed_max_mps"));
+    assert_true(fabs(tm_trial_result_get(m, "offset_front_m")) < 1e-4);
+    assert_true(fabs(tm_trial_result_get(m, "offset_rear_m")) < 1e-4);
+    assert_double_equal(tm_trial_result_get(m, "distance_m"), 20.0, 0.05);
     /* full speed r omega less the small slip that carries the rolling resistance */
-    assert_true(m[TM_M_SPEED_MAX] <= RADIUS * 4.5 && m[TM_M_SPEED_MAX] > 0.98 * RADIUS * 4.5);
-    assert_true(m[TM_M_SLIP_LEFT] > 0.0 && m[TM_M_SLIP_LEFT] < 0.02);
-    assert_double_equal(m[TM_M_SLIP_LEFT], m[TM_M_SLIP_RIGHT], 1e-6);
+    assert_true(tm_trial_result_get(m, "speed_max_mps") <= RADIUS * 4.5 && tm_trial_result_get(m, "speed_max_mps") > 0.98 * RADIUS * 4.5);
+    assert_true(tm_trial_result_get(m, "slip_left") > 0.0 && tm_trial_result_get(m, "slip_left") < 0.02);
+    assert_double_equal(tm_trial_result_get(m, "slip_left"), tm_trial_result_get(m, "slip_right"), 1e-6);
     /* steady: each sprocket carries the rolling resistance f G/2 (times r) */
     double T = RADIUS * 0.04 * MASS * 9.81 / 2.0;
-    assert_double_equal(m[TM_M_TORQUE_LEFT], T, 0.02 * T);
-    assert_double_equal(m[TM_M_TORQUE_RIGHT], T, 0.02 * T);
-    assert_double_equal(m[TM_M_SINKAGE_MEAN], 0.0, 0.0);
+    assert_double_equal(tm_trial_result_get(m, "torque_left_Nm"), T, 0.02 * T);
+    assert_double_equal(tm_trial_result_get(m, "torque_right_Nm"), T, 0.02 * T);
+    assert_double_equal(tm_trial_result_get(m, "sinkage_mean_m"), 0.0, 0.0);
 
     /* on soft soil the compaction resistance adds to it, and the tracks sink */
     const char *const soft[] = {"ground.model=soft", "ground.soil=sandy_loam", NULL};
     run_out s = run_cfg(FLAT_STRAIGHT, soft);
     print_message("straight, flat sandy loam: offset %.3g m, slips %.4f, torque %.1f N m, sinkage %.5f m\n",
-                  s.r.metric[TM_M_OFFSET_FRONT], s.r.metric[TM_M_SLIP_LEFT], s.r.metric[TM_M_TORQUE_LEFT],
-                  s.r.metric[TM_M_SINKAGE_MEAN]);
-    assert_true(fabs(s.r.metric[TM_M_OFFSET_FRONT]) < 1e-4);
-    assert_true(s.r.metric[TM_M_SLIP_LEFT] > m[TM_M_SLIP_LEFT]);
-    assert_true(s.r.metric[TM_M_SINKAGE_MEAN] > 0.0);
+                  tm_trial_result_get(&s.r, "offset_front_m"), tm_trial_result_get(&s.r, "slip_left"), tm_trial_result_get(&s.r, "torque_left_Nm"),
+                  tm_trial_result_get(&s.r, "sinkage_mean_m"));
+    assert_true(fabs(tm_trial_result_get(&s.r, "offset_front_m")) < 1e-4);
+    assert_true(tm_trial_result_get(&s.r, "slip_left") > tm_trial_result_get(m, "slip_left"));
+    assert_true(tm_trial_result_get(&s.r, "sinkage_mean_m") > 0.0);
     /* Bekker's compaction resistance of a track sinking z: b (kc/b + kphi) z^(n+1)/(n+1)
      * ([W]); the elements behind the first run in its rut (soil memory), so this is the
      * whole extra resistance of the track */
     tm_soil soil;
     assert_int_equal(tm_soil_preset("sandy_loam", &soil), TM_OK);
-    double zs = s.r.metric[TM_M_SINKAGE_MEAN], n = soil.n;
+    double zs = tm_trial_result_get(&s.r, "sinkage_mean_m"), n = soil.n;
     double Rc = WIDTH * (soil.kc / WIDTH + soil.kphi) * pow(zs, n + 1.0) / (n + 1.0);
-    double dT = s.r.metric[TM_M_TORQUE_LEFT] - T;
+    double dT = tm_trial_result_get(&s.r, "torque_left_Nm") - T;
     print_message("  extra sprocket torque on soil %.3f N m, compaction r Rc %.3f N m\n", dT, RADIUS * Rc);
     assert_double_equal(dT, RADIUS * Rc, 0.05 * RADIUS * Rc);
 }
@@ -483,8 +485,7 @@ static void test_examples_set_up(void **state)
     (void)state;
     const char *files[] = {"examples/crawler_straight.ini", "examples/crawler_differential.ini",
                            "examples/crawler_unilateral.ini", "examples/crawler_pivot.ini"};
-    const tm_maneuver_type types[] = {TM_MANEUVER_STRAIGHT, TM_MANEUVER_DIFFERENTIAL, TM_MANEUVER_UNILATERAL,
-                                      TM_MANEUVER_PIVOT};
+    const char *const types[] = {"straight", "differential", "unilateral", "pivot"};
     for (int i = 0; i < 4; i++) {
         tm_config *cfg = NULL;
         tm_error e;
@@ -494,8 +495,8 @@ static void test_examples_set_up(void **state)
         if (tm_trial_setup_create(cfg, &s, &e) != TM_OK)
             fail_msg("%s: %s", files[i], e.message);
         assert_string_equal(tm_trial_setup_vehicle_name(s), "crawler");
-        assert_int_equal(tm_trial_setup_maneuver(s)->type, types[i]);
-        assert_double_equal(tm_trial_setup_maneuver(s)->drive_omega, 4.5, 0);
+        assert_string_equal(tm_trial_setup_maneuver(s)->name, types[i]);
+        assert_double_equal(tm_trial_setup_value(s, "maneuver", "drive_omega"), 4.5, 0);
         /* the vehicle file holds the model's defaults */
         double p[64];
         tm_crawler_ops.defaults(p);

@@ -95,7 +95,7 @@ static size_t column(const tm_trial_setup *s, const char *name)
 {
     size_t n = tm_trial_setup_ncolumns(s);
     for (size_t i = 0; i < n; i++)
-        if (!strcmp(tm_trial_setup_column(s, i), name))
+        if (!strcmp(tm_trial_setup_channel(s, i)->name, name))
             return i;
     fail_msg("no trajectory column %s", name);
     return 0;
@@ -115,17 +115,17 @@ static void test_mirror_symmetry(void **state)
     const char *const R[] = {"maneuver.type=unilateral", "maneuver.speed=1.0", "maneuver.turns=1",
                              "maneuver.direction=right", NULL};
     tm_trial_result a = run(L), b = run(R);
-    const int same[] = {TM_M_RADIUS_FIT, TM_M_RADIUS_MEAN, TM_M_SLIP_OUTER, TM_M_TORQUE_INNER,
-                        TM_M_TORQUE_OUTER, TM_M_PRESSURE_INNER, TM_M_PRESSURE_OUTER,
-                        TM_M_STEER_MOMENT, TM_M_SPEED_MEAN};
+    const char *const same[] = {"radius_fit_m", "radius_mean_m", "slip_outer", "torque_inner_Nm",
+                        "torque_outer_Nm", "pressure_inner_Pa", "pressure_outer_Pa",
+                        "steering_moment_Nm", "speed_mean_mps"};
     for (size_t i = 0; i < sizeof same / sizeof *same; i++)
-        assert_rel(b.metric[same[i]], a.metric[same[i]], 1e-3, tm_metric_name(same[i]));
-    assert_true(a.metric[TM_M_YAW_RATE_MEAN] > 0.1);
-    assert_rel(-b.metric[TM_M_YAW_RATE_MEAN], a.metric[TM_M_YAW_RATE_MEAN], 1e-3, "yaw rate mirrored");
+        assert_rel(tm_trial_result_get(&b, same[i]), tm_trial_result_get(&a, same[i]), 1e-3, same[i]);
+    assert_true(tm_trial_result_get(&a, "yaw_rate_mean_radps") > 0.1);
+    assert_rel(-tm_trial_result_get(&b, "yaw_rate_mean_radps"), tm_trial_result_get(&a, "yaw_rate_mean_radps"), 1e-3, "yaw rate mirrored");
     /* left turn: the left side is the inner (braking) one */
-    assert_rel(a.metric[TM_M_TORQUE_LEFT], b.metric[TM_M_TORQUE_RIGHT], 1e-3, "inner torque mirrored");
-    assert_rel(a.metric[TM_M_PRESSURE_LEFT], b.metric[TM_M_PRESSURE_RIGHT], 1e-3, "inner pressure mirrored");
-    assert_true(a.metric[TM_M_TORQUE_INNER] < 0.0 && a.metric[TM_M_TORQUE_OUTER] > 0.0);
+    assert_rel(tm_trial_result_get(&a, "torque_left_Nm"), tm_trial_result_get(&b, "torque_right_Nm"), 1e-3, "inner torque mirrored");
+    assert_rel(tm_trial_result_get(&a, "pressure_left_Pa"), tm_trial_result_get(&b, "pressure_right_Pa"), 1e-3, "inner pressure mirrored");
+    assert_true(tm_trial_result_get(&a, "torque_inner_Nm") < 0.0 && tm_trial_result_get(&a, "torque_outer_Nm") > 0.0);
 }
 
 /* ------------------------------------------------------------------ hydraulics */
@@ -188,17 +188,17 @@ static void test_pivot_coulomb(void **state)
     double mu_eff = mf(a / rho, B, C, mu);
     double T = 2.0 * R_TYRE * (mu_eff * N * a / rho + F_ROLL * N);
     print_message("pivot: yaw %.4f rad/s (closed form %.4f), outer torque %.1f N m (%.1f), pressure %.2f MPa\n",
-                  r.metric[TM_M_YAW_RATE_MEAN], b * V / (rho * rho), r.metric[TM_M_TORQUE_OUTER], T,
-                  r.metric[TM_M_PRESSURE_OUTER] * 1e-6);
-    assert_rel(r.metric[TM_M_YAW_RATE_MEAN], b * V / (rho * rho), 0.005, "pivot yaw rate");
-    assert_rel(r.metric[TM_M_TORQUE_OUTER], T, 0.01, "pivot outer torque");
-    assert_rel(-r.metric[TM_M_TORQUE_INNER], T, 0.01, "pivot inner torque");
+                  tm_trial_result_get(&r, "yaw_rate_mean_radps"), b * V / (rho * rho), tm_trial_result_get(&r, "torque_outer_Nm"), T,
+                  tm_trial_result_get(&r, "pressure_outer_Pa") * 1e-6);
+    assert_rel(tm_trial_result_get(&r, "yaw_rate_mean_radps"), b * V / (rho * rho), 0.005, "pivot yaw rate");
+    assert_rel(tm_trial_result_get(&r, "torque_outer_Nm"), T, 0.01, "pivot outer torque");
+    assert_rel(-tm_trial_result_get(&r, "torque_inner_Nm"), T, 0.01, "pivot inner torque");
     /* the centre stays put */
-    assert_true(r.metric[TM_M_RADIUS_FIT] < 0.01);
+    assert_true(tm_trial_result_get(&r, "radius_fit_m") < 0.01);
     /* side slip 1 - (v -+ Omega b)/(r omega): both sides 1 - b^2/rho^2 */
-    assert_rel(r.metric[TM_M_SLIP_OUTER], 1.0 - b * b / (rho * rho), 0.01, "pivot slip");
+    assert_rel(tm_trial_result_get(&r, "slip_outer"), 1.0 - b * b / (rho * rho), 0.01, "pivot slip");
     /* 360 deg at the steady yaw rate */
-    assert_rel(r.metric[TM_M_PIVOT_TIME_360], 2.0 * M_PI * rho * rho / (b * V), 0.02, "time for 360 deg");
+    assert_rel(tm_trial_result_get(&r, "pivot_time_360_s"), 2.0 * M_PI * rho * rho / (b * V), 0.02, "time for 360 deg");
 }
 
 /* Unilateral on flat rigid ground with an isotropic tyre, slowly (no load transfer): the
@@ -212,12 +212,12 @@ static void test_unilateral_sliding_radius(void **state)
     tm_trial_result r = run(sets);
     double a = HALF_L, b = HALF_B, R = b + a * a / b;
     print_message("unilateral: radius fit %.4f m, mean %.4f m (sliding closed form %.4f m, B/2 = %.2f m), yaw %.4f rad/s\n",
-                  r.metric[TM_M_RADIUS_FIT], r.metric[TM_M_RADIUS_MEAN], R, b, r.metric[TM_M_YAW_RATE_MEAN]);
-    assert_rel(r.metric[TM_M_RADIUS_FIT], R, 0.05, "unilateral radius");
-    assert_true(r.metric[TM_M_RADIUS_FIT] > 1.5 * b);
-    assert_rel(r.metric[TM_M_YAW_RATE_MEAN], 0.5 / (2.0 * R), 0.02, "unilateral yaw rate");
-    assert_true(isnan(r.metric[TM_M_SLIP_INNER])); /* the inner wheels stand still */
-    assert_true(r.metric[TM_M_SLIP_OUTER] > 0.0 && r.metric[TM_M_SLIP_OUTER] < 1.0);
+                  tm_trial_result_get(&r, "radius_fit_m"), tm_trial_result_get(&r, "radius_mean_m"), R, b, tm_trial_result_get(&r, "yaw_rate_mean_radps"));
+    assert_rel(tm_trial_result_get(&r, "radius_fit_m"), R, 0.05, "unilateral radius");
+    assert_true(tm_trial_result_get(&r, "radius_fit_m") > 1.5 * b);
+    assert_rel(tm_trial_result_get(&r, "yaw_rate_mean_radps"), 0.5 / (2.0 * R), 0.02, "unilateral yaw rate");
+    assert_true(isnan(tm_trial_result_get(&r, "slip_inner"))); /* the inner wheels stand still */
+    assert_true(tm_trial_result_get(&r, "slip_outer") > 0.0 && tm_trial_result_get(&r, "slip_outer") < 1.0);
 }
 
 /* ------------------------------------------------------------------ published pressures */
@@ -231,15 +231,15 @@ static void test_published_pressure_band(void **state)
     const char *ex[] = {"examples/loader_unilateral.ini", "examples/loader_pivot.ini"};
     for (int k = 0; k < 2; k++) {
         tm_trial_result r = run_example(ex[k], NULL, NULL, NULL, NULL);
-        double po = r.metric[TM_M_PRESSURE_OUTER], pi = r.metric[TM_M_PRESSURE_INNER];
+        double po = tm_trial_result_get(&r, "pressure_outer_Pa"), pi = tm_trial_result_get(&r, "pressure_inner_Pa");
         print_message("%s: pressure outer %.2f MPa, inner %.2f MPa, radius fit %.3f m\n", ex[k], po * 1e-6,
-                      pi * 1e-6, r.metric[TM_M_RADIUS_FIT]);
+                      pi * 1e-6, tm_trial_result_get(&r, "radius_fit_m"));
         assert_true(po >= 10e6 && po <= 21e6);
         assert_true(-pi >= 10e6 && -pi <= 21e6); /* the inner side brakes */
         if (k == 1)
-            assert_true(r.metric[TM_M_RADIUS_FIT] < 0.1 && r.metric[TM_M_RADIUS_MEAN] < 0.1);
+            assert_true(tm_trial_result_get(&r, "radius_fit_m") < 0.1 && tm_trial_result_get(&r, "radius_mean_m") < 0.1);
         else
-            assert_true(r.metric[TM_M_RADIUS_FIT] > HALF_B && r.metric[TM_M_RADIUS_FIT] < 4.0 * HALF_B);
+            assert_true(tm_trial_result_get(&r, "radius_fit_m") > HALF_B && tm_trial_result_get(&r, "radius_fit_m") < 4.0 * HALF_B);
     }
 }
 
@@ -252,13 +252,13 @@ static void test_straight_flat(void **state)
     (void)state;
     const char *const sets[] = {"maneuver.type=straight", "maneuver.speed=1.5", "maneuver.distance=8", NULL};
     tm_trial_result r = run(sets);
-    assert_true(fabs(r.metric[TM_M_OFFSET_FRONT]) < 1e-4);
-    assert_true(fabs(r.metric[TM_M_OFFSET_REAR]) < 1e-4);
-    assert_true(fabs(r.metric[TM_M_SLIP_LEFT]) < 2e-3);
+    assert_true(fabs(tm_trial_result_get(&r, "offset_front_m")) < 1e-4);
+    assert_true(fabs(tm_trial_result_get(&r, "offset_rear_m")) < 1e-4);
+    assert_true(fabs(tm_trial_result_get(&r, "slip_left")) < 2e-3);
     double T = 2.0 * F_ROLL * MASS * 9.81 / 4.0 * R_TYRE;
-    assert_rel(r.metric[TM_M_TORQUE_LEFT], T, 0.03, "straight torque");
-    assert_rel(r.metric[TM_M_TORQUE_RIGHT], T, 0.03, "straight torque");
-    assert_rel(r.metric[TM_M_SPEED_MAX], 1.5, 0.03, "top speed = rim speed");
+    assert_rel(tm_trial_result_get(&r, "torque_left_Nm"), T, 0.03, "straight torque");
+    assert_rel(tm_trial_result_get(&r, "torque_right_Nm"), T, 0.03, "straight torque");
+    assert_rel(tm_trial_result_get(&r, "speed_max_mps"), 1.5, 0.03, "top speed = rim speed");
 }
 
 /* Soft soil (sandy loam): the tyre plates sink to Bekker's static sinkage under the wheel
@@ -275,12 +275,12 @@ static void test_soft_soil(void **state)
     assert_int_equal(tm_soil_preset("sandy_loam", &soil), TM_OK);
     double z = tm_bekker_static_sinkage(&soil, 0.307, 0.2, MASS * 9.81 / 4.0);
     print_message("soft soil: sinkage %.4f m (Bekker %.4f m), slip %.4f, torque %.0f N m (rigid %.0f)\n",
-                  s.metric[TM_M_SINKAGE_MEAN], z, s.metric[TM_M_SLIP_LEFT], s.metric[TM_M_TORQUE_LEFT],
-                  h.metric[TM_M_TORQUE_LEFT]);
-    assert_rel(s.metric[TM_M_SINKAGE_MEAN], z, 0.10, "static sinkage");
-    assert_true(s.metric[TM_M_SLIP_LEFT] > 0.01 && s.metric[TM_M_SLIP_LEFT] < 0.5);
-    assert_true(s.metric[TM_M_TORQUE_LEFT] > 2.0 * h.metric[TM_M_TORQUE_LEFT]);
-    assert_true(fabs(s.metric[TM_M_OFFSET_FRONT]) < 1e-3);
+                  tm_trial_result_get(&s, "sinkage_mean_m"), z, tm_trial_result_get(&s, "slip_left"), tm_trial_result_get(&s, "torque_left_Nm"),
+                  tm_trial_result_get(&h, "torque_left_Nm"));
+    assert_rel(tm_trial_result_get(&s, "sinkage_mean_m"), z, 0.10, "static sinkage");
+    assert_true(tm_trial_result_get(&s, "slip_left") > 0.01 && tm_trial_result_get(&s, "slip_left") < 0.5);
+    assert_true(tm_trial_result_get(&s, "torque_left_Nm") > 2.0 * tm_trial_result_get(&h, "torque_left_Nm"));
+    assert_true(fabs(tm_trial_result_get(&s, "offset_front_m")) < 1e-3);
 }
 
 /* ------------------------------------------------------------------ bad input */
@@ -321,7 +321,7 @@ static void test_bad_input(void **state)
     tm_status st;
     tm_trial_setup *s = make(fast350, &e, &st);
     assert_int_equal(st, TM_OK);
-    assert_double_equal(tm_trial_setup_maneuver(s)->drive_omega, 12.0, 0.0);
+    assert_double_equal(tm_trial_setup_value(s, "maneuver", "drive_omega"), 12.0, 0.0);
     tm_trial_setup_free(s);
 
     /* the CLI: exit status 2 and the message, for both commands */

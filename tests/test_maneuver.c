@@ -73,15 +73,59 @@ static void test_maneuver_names(void **state)
     (void)state;
     static const char *const names[] = {"straight", "turn_front", "turn_articulated", "unilateral",
                                         "pivot", "differential", "ramp_steer"};
-    for (int i = 0; i < TM_MANEUVER_COUNT; i++)
-        assert_string_equal(tm_maneuver_name((tm_maneuver_type)i), names[i]);
-    assert_null(tm_maneuver_name(TM_MANEUVER_COUNT));
-    assert_false(tm_maneuver_is_turn(TM_MANEUVER_STRAIGHT));
-    assert_false(tm_maneuver_is_turn(TM_MANEUVER_RAMP_STEER));
-    assert_true(tm_maneuver_is_turn(TM_MANEUVER_TURN_FRONT));
-    assert_true(tm_maneuver_is_turn(TM_MANEUVER_PIVOT));
-    assert_true(tm_maneuver_is_turn(TM_MANEUVER_UNILATERAL));
-    assert_true(tm_maneuver_is_turn(TM_MANEUVER_DIFFERENTIAL));
+    for (size_t i = 0; i < sizeof names / sizeof *names; i++) {
+        const tm_maneuver_ops *m = tm_maneuver_find(names[i]);
+        assert_non_null(m);
+        assert_string_equal(m->name, names[i]);
+        /* the turning tests, and only they, drive circles (half-turn radii) */
+        int circles = (m->flags & TM_MAN_CIRCLES) != 0;
+        assert_int_equal(circles, i >= 1 && i <= 5);
+    }
+    assert_null(tm_maneuver_find("spin"));
+    assert_null(tm_maneuver_find(NULL));
+    char list[256];
+    tm_maneuver_names_for(&tm_tractor_ops, list, sizeof list);
+    assert_string_equal(list, "straight, turn_front or turn_articulated");
+    tm_maneuver_names_for(&tm_crawler_ops, list, sizeof list);
+    assert_string_equal(list, "straight, unilateral, pivot or differential");
+}
+
+/* Every manoeuvre's tables are consistent: each study metric is one of its metrics, every
+ * metric has a unit and a description, no name twice, and each key's default lies in its
+ * range. */
+static void test_maneuver_tables(void **state)
+{
+    (void)state;
+    for (size_t i = 0; tm_maneuver_at(i); i++) {
+        const tm_maneuver_ops *m = tm_maneuver_at(i);
+        assert_true(m->n_metrics > 0 && m->n_metrics <= TM_METRIC_MAX);
+        for (size_t k = 0; k < m->n_metrics; k++) {
+            assert_non_null(m->metrics[k]->unit);
+            assert_true(strlen(m->metrics[k]->description) > 5);
+            for (size_t j = 0; j < k; j++)
+                assert_string_not_equal(m->metrics[k]->name, m->metrics[j]->name);
+        }
+        for (size_t k = 0; m->study[k]; k++) {
+            int found = 0;
+            for (size_t j = 0; j < m->n_metrics; j++)
+                found |= !strcmp(m->study[k], m->metrics[j]->name);
+            if (!found)
+                fail_msg("%s: study metric %s is not one of its metrics", m->name, m->study[k]);
+        }
+        double p[TM_MANEUVER_PARAMS_MAX / sizeof(double)];
+        assert_true(m->params_size <= sizeof p);
+        m->defaults(p);
+        for (size_t k = 0; k < m->n_keys; k++) {
+            const tm_param_def *d = &m->keys[k];
+            double v = *(const double *)((const char *)p + d->offset);
+            if (!strcmp(d->key, "start_x") || !strncmp(d->key, "step_", 5))
+                continue; /* automatic / the vehicle's default */
+            double shown = (d->flags & TM_PARAM_DEG) ? v * 180.0 / M_PI : d->scale != 0.0 ? v / d->scale : v;
+            tm_error e;
+            if (tm_param_check(d, "maneuver", shown, NULL, &e) != TM_OK)
+                fail_msg("%s: default of %s: %s", m->name, d->key, e.message);
+        }
+    }
 }
 
 static tm_status setup_with(const char *const *sets, tm_trial_setup **s, tm_error *e)
@@ -106,26 +150,25 @@ static void test_metric_lists(void **state)
     tm_error e;
     const char *straight[] = {NULL};
     assert_int_equal(setup_with(straight, &s, &e), TM_OK);
-    int ids[TM_M_COUNT];
-    size_t n = tm_trial_setup_metrics(s, ids, TM_M_COUNT);
+    size_t n = tm_trial_setup_metric_count(s);
     assert_int_equal(n, 16);
-    assert_int_equal(ids[0], TM_M_OFFSET_FRONT);
-    for (size_t i = 0; i < n; i++) {
-        assert_true(ids[i] < TM_M_YAW_RATE_MEAN);
-        assert_non_null(tm_metric_name(ids[i]));
-    }
+    assert_string_equal(tm_trial_setup_metric(s, 0)->name, "offset_front_m");
+    assert_string_equal(tm_trial_setup_metric(s, 0)->unit, "m");
+    for (size_t i = 0; i < n; i++)
+        assert_int_equal(tm_trial_setup_metric(s, i)->needs & ~(unsigned)TM_VF_RIDE, 0);
+    assert_null(tm_trial_setup_metric(s, n));
     tm_trial_setup_free(s);
     const char *turn[] = {"maneuver.type=turn_front", "road.length=24", "road.width=24", "road.dy=0.17", NULL};
     assert_int_equal(setup_with(turn, &s, &e), TM_OK);
-    n = tm_trial_setup_metrics(s, ids, TM_M_COUNT);
+    n = tm_trial_setup_metric_count(s);
     assert_int_equal(n, 15);
-    assert_int_equal(ids[0], TM_M_RADIUS_MEAN);
+    assert_string_equal(tm_trial_setup_metric(s, 0)->name, "radius_mean_m");
     for (size_t i = 0; i < n; i++)
-        assert_true(ids[i] < TM_M_YAW_RATE_MEAN);
+        assert_int_equal(tm_trial_setup_metric(s, i)->needs & ~(unsigned)TM_VF_RIDE, 0);
     /* the trajectory has the 20 common columns and no extra for the tractor */
     assert_int_equal(tm_trial_setup_ncolumns(s), TM_TRAJ_COLUMNS);
-    assert_string_equal(tm_trial_setup_column(s, 0), "t_s");
-    assert_null(tm_trial_setup_column(s, TM_TRAJ_COLUMNS));
+    assert_string_equal(tm_trial_setup_channel(s, 0)->name, "t_s");
+    assert_null(tm_trial_setup_channel(s, TM_TRAJ_COLUMNS));
     tm_trial_setup_free(s);
 }
 
@@ -233,6 +276,7 @@ int main(void)
         cmocka_unit_test(test_step_profile),
         cmocka_unit_test(test_trapezoid_profile),
         cmocka_unit_test(test_maneuver_names),
+        cmocka_unit_test(test_maneuver_tables),
         cmocka_unit_test(test_metric_lists),
         cmocka_unit_test(test_tractor_refuses_skid_maneuvers),
         cmocka_unit_test(test_new_keys_ranges),

@@ -5,6 +5,8 @@
  */
 #include "testutil.h"
 
+#include "../vehicle/vehicle_internal.h" /* the tractor geometry helpers */
+
 #include "terramc/vehicle.h"
 
 #ifndef M_PI
@@ -133,16 +135,16 @@ static void test_dynamic_radii_kinematic_limit(void **state)
     for (int c = 0; c < 2; c++) {
         tm_trial_result L = run_flat(cases[c].ini, "maneuver.direction=left", NULL);
         tm_trial_result R = run_flat(cases[c].ini, "maneuver.direction=right", NULL);
-        double rl = L.metric[TM_M_RADIUS_MEAN], rr = R.metric[TM_M_RADIUS_MEAN];
+        double rl = tm_trial_result_get(&L, "radius_mean_m"), rr = tm_trial_result_get(&R, "radius_mean_m");
         print_message("%s: radius left %.4f m, right %.4f m (kinematic %.1f m), fit %.4f m, %zu half turns\n",
-                      cases[c].ini, rl, rr, cases[c].R, L.metric[TM_M_RADIUS_FIT], L.n_radius);
+                      cases[c].ini, rl, rr, cases[c].R, tm_trial_result_get(&L, "radius_fit_m"), L.n_radius);
         assert_true(L.n_radius >= 4);
         assert_true(fabs(rl - cases[c].R) / cases[c].R < 0.02);
         assert_true(fabs(rr - cases[c].R) / cases[c].R < 0.02);
-        assert_true(fabs(L.metric[TM_M_RADIUS_FIT] - cases[c].R) / cases[c].R < 0.02);
+        assert_true(fabs(tm_trial_result_get(&L, "radius_fit_m") - cases[c].R) / cases[c].R < 0.02);
         assert_true(fabs(rl - rr) / rl < 0.01); /* left and right turns mirror */
         /* the inner track is the left one in a left turn */
-        assert_double_equal(L.metric[TM_M_SLIP_INNER], R.metric[TM_M_SLIP_INNER], 0.01 * fabs(L.metric[TM_M_SLIP_INNER]) + 1e-5);
+        assert_double_equal(tm_trial_result_get(&L, "slip_inner"), tm_trial_result_get(&R, "slip_inner"), 0.01 * fabs(tm_trial_result_get(&L, "slip_inner")) + 1e-5);
     }
 }
 
@@ -150,12 +152,12 @@ static void test_straight_flat_no_drift(void **state)
 {
     (void)state;
     tm_trial_result r = run_flat("examples/tractor_straight_B.ini", NULL, NULL);
-    print_message("flat straight: offsets front %.3g m, rear %.3g m\n", r.metric[TM_M_OFFSET_FRONT],
-                  r.metric[TM_M_OFFSET_REAR]);
-    assert_true(fabs(r.metric[TM_M_OFFSET_FRONT]) < 1e-3);
-    assert_true(fabs(r.metric[TM_M_OFFSET_REAR]) < 1e-3);
-    assert_double_equal(r.metric[TM_M_DISTANCE], 20.0, 0.05);
-    assert_double_equal(r.metric[TM_M_SPEED_MEAN], 0.5, 0.01);
+    print_message("flat straight: offsets front %.3g m, rear %.3g m\n", tm_trial_result_get(&r, "offset_front_m"),
+                  tm_trial_result_get(&r, "offset_rear_m"));
+    assert_true(fabs(tm_trial_result_get(&r, "offset_front_m")) < 1e-3);
+    assert_true(fabs(tm_trial_result_get(&r, "offset_rear_m")) < 1e-3);
+    assert_double_equal(tm_trial_result_get(&r, "distance_m"), 20.0, 0.05);
+    assert_double_equal(tm_trial_result_get(&r, "speed_mean_mps"), 0.5, 0.01);
 }
 
 /* ------------------------------------------------------------------ soil */
@@ -207,11 +209,11 @@ static void test_tolerance_convergence(void **state)
     const char *fine[] = {"solver.rtol=1e-9", "solver.atol=1e-11", NULL};
     tm_trial_result a = run("examples/tractor_straight_B.ini", NULL, 3);
     tm_trial_result b = run("examples/tractor_straight_B.ini", fine, 3);
-    double doff = fabs(a.metric[TM_M_OFFSET_FRONT] - b.metric[TM_M_OFFSET_FRONT]);
-    double dawz = fabs(a.metric[TM_M_AWZ] - b.metric[TM_M_AWZ]) / b.metric[TM_M_AWZ];
+    double doff = fabs(tm_trial_result_get(&a, "offset_front_m") - tm_trial_result_get(&b, "offset_front_m"));
+    double dawz = fabs(tm_trial_result_get(&a, "awz_rms_mps2") - tm_trial_result_get(&b, "awz_rms_mps2")) / tm_trial_result_get(&b, "awz_rms_mps2");
     print_message("rtol 1e-6 vs 1e-9: offset %.6g vs %.6g m (|d| = %.2g m), awz %.5g vs %.5g (%.2g rel), steps %ld vs %ld\n",
-                  a.metric[TM_M_OFFSET_FRONT], b.metric[TM_M_OFFSET_FRONT], doff, a.metric[TM_M_AWZ],
-                  b.metric[TM_M_AWZ], dawz, a.steps, b.steps);
+                  tm_trial_result_get(&a, "offset_front_m"), tm_trial_result_get(&b, "offset_front_m"), doff, tm_trial_result_get(&a, "awz_rms_mps2"),
+                  tm_trial_result_get(&b, "awz_rms_mps2"), dawz, a.steps, b.steps);
     /* tolerance: 0.1 mm on the offset (1/100 of the 1 cm a test engineer reads off a tape)
      * and 2 % on the ride figure, an acceleration and so the most tolerance-sensitive
      * output (ISO 2631's comfort bands are a factor 1.6 apart) — docs/vehicles.md */
@@ -228,14 +230,14 @@ static void test_seeds_and_reproducibility(void **state)
         tm_trial_result a2 = run(files[f], NULL, 1);
         tm_trial_result b = run(files[f], NULL, 2);
         print_message("%s: offset front seed 1 %.4g m, seed 2 %.4g m; slip %.4g; sinkage %.4g m\n",
-                      files[f], a.metric[TM_M_OFFSET_FRONT], b.metric[TM_M_OFFSET_FRONT],
-                      a.metric[TM_M_SLIP_LEFT], a.metric[TM_M_SINKAGE_MEAN]);
-        assert_true(a.metric[TM_M_OFFSET_FRONT] != 0.0);
-        assert_true(a.metric[TM_M_OFFSET_FRONT] != b.metric[TM_M_OFFSET_FRONT]);
+                      files[f], tm_trial_result_get(&a, "offset_front_m"), tm_trial_result_get(&b, "offset_front_m"),
+                      tm_trial_result_get(&a, "slip_left"), tm_trial_result_get(&a, "sinkage_mean_m"));
+        assert_true(tm_trial_result_get(&a, "offset_front_m") != 0.0);
+        assert_true(tm_trial_result_get(&a, "offset_front_m") != tm_trial_result_get(&b, "offset_front_m"));
         assert_memory_equal(a.metric, a2.metric, sizeof a.metric);
         if (f == 1) {
-            assert_true(a.metric[TM_M_SINKAGE_MEAN] > 0.0);
-            assert_true(a.metric[TM_M_SLIP_LEFT] > 0.0 && a.metric[TM_M_SLIP_RIGHT] > 0.0);
+            assert_true(tm_trial_result_get(&a, "sinkage_mean_m") > 0.0);
+            assert_true(tm_trial_result_get(&a, "slip_left") > 0.0 && tm_trial_result_get(&a, "slip_right") > 0.0);
         }
     }
 }
@@ -378,13 +380,13 @@ static void test_work_overrides(void **state)
     assert_int_equal(tm_trial_work_set(w, "maneuver", "initial_heading_deg", 1.0, &e), TM_OK);
     tm_trial_run(s, w, 1, 0, &tilted, NULL, NULL);
     /* 1 degree over 20 m: about 0.35 m of offset */
-    assert_double_equal(tilted.metric[TM_M_OFFSET_REAR], 20.0 * tan(M_PI / 180.0), 0.05);
+    assert_double_equal(tm_trial_result_get(&tilted, "offset_rear_m"), 20.0 * tan(M_PI / 180.0), 0.05);
     tm_trial_work_reset(w);
     tm_trial_run(s, w, 1, 0, &again, NULL, NULL);
     assert_memory_equal(base.metric, again.metric, sizeof base.metric);
     assert_int_equal(tm_trial_work_set(w, "road", "gd0", 4.0 * 64e-6, &e), TM_OK);
     tm_trial_run(s, w, 1, 0, &rough, NULL, NULL);
-    assert_true(rough.metric[TM_M_AWZ] > 1.5 * base.metric[TM_M_AWZ]);
+    assert_true(tm_trial_result_get(&rough, "awz_rms_mps2") > 1.5 * tm_trial_result_get(&base, "awz_rms_mps2"));
     assert_int_equal(tm_trial_work_set(w, "vehicle", "m_rear", -5.0, &e), TM_EINVAL);
     assert_non_null(strstr(e.message, "m_rear"));
     assert_int_equal(tm_trial_work_set(w, "maneuver", "distance", 5.0, &e), TM_EINVAL);

@@ -108,3 +108,8 @@ tm_status vi_params_set(const tm_param_def *d, const char *sec, void *params, do
         *(double *)((char *)params + d->offset) = to_si(d, v);
     return st;
 }
+
+double vi_params_get(const tm_param_def *d, const void *params)
+{
+    return from_si(d, *(const double *)((const char *)params + d->offset));
+}

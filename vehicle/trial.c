@@ -268,6 +268,25 @@ void tm_trial_setup_free(tm_trial_setup *s)
 
 const tm_maneuver_ops *tm_trial_setup_maneuver(const tm_trial_setup *s) { return s->man; }
 const tm_vehicle_ops *tm_trial_setup_vehicle(const tm_trial_setup *s) { return s->ops; }
+
+double tm_trial_setup_value(const tm_trial_setup *s, const char *section, const char *key)
+{
+    const tm_param_def *d = NULL;
+    const void *params = NULL;
+    if (!strcmp(section, "vehicle")) {
+        size_t n = 0;
+        const tm_param_def *defs = s->ops->param_table(&n);
+        d = vi_params_find(defs, n, key);
+        params = s->params;
+    } else if (!strcmp(section, "maneuver")) {
+        d = vi_params_find(s->man->keys, s->man->n_keys, key);
+        params = s->man_params;
+    } else if (!strcmp(section, "ground")) {
+        d = vi_params_find(s->ground->params, s->ground->n_params, key);
+        params = s->ground_params;
+    }
+    return d ? vi_params_get(d, params) : NAN;
+}
 const char *tm_trial_setup_vehicle_name(const tm_trial_setup *s) { return s->vehicle_name; }
 uint64_t tm_trial_setup_seed(const tm_trial_setup *s) { return s->seed; }
 
@@ -328,6 +347,25 @@ static void parse_maneuver(parse_ctx *pc, tm_trial_setup *s)
     }
     s->man->defaults(s->man_params);
     pc->st = vi_params_parse(pc->cfg, "maneuver", s->man->keys, s->man->n_keys, s->man_params, pc->err);
+    /* a key of another manoeuvre (a file shared by a study's manoeuvres) is not used here,
+     * but it is checked against its own range all the same */
+    for (size_t i = 0; pc->st == TM_OK && i < tm_config_count(pc->cfg); i++) {
+        const char *sec, *key;
+        tm_config_entry(pc->cfg, i, &sec, &key, NULL, NULL);
+        if (strcmp(sec, "maneuver") || vi_params_find(s->man->keys, s->man->n_keys, key))
+            continue;
+        for (size_t m = 0; tm_maneuver_at(m); m++) {
+            const tm_maneuver_ops *o = tm_maneuver_at(m);
+            const tm_param_def *d = vi_params_find(o->keys, o->n_keys, key);
+            if (!d)
+                continue;
+            double scratch[TM_MANEUVER_PARAMS_MAX / sizeof(double)] = {0};
+            tm_param_def one = *d;
+            one.offset = 0;
+            pc->st = vi_params_parse(pc->cfg, "maneuver", &one, 1, scratch, pc->err);
+            break;
+        }
+    }
     if (pc->st == TM_OK && s->man->configure)
         pc->st = s->man->configure(s->man_params, pc->cfg, pc->err);
 }
@@ -790,10 +828,10 @@ double tm_trial_metric_value(const tm_trial_setup *s, const tm_trial_result *r, 
     return i < s->n_study ? r->metric[s->study[i]] : NAN;
 }
 
-double tm_trial_result_get(const tm_trial_setup *s, const tm_trial_result *r, const char *name)
+double tm_trial_result_get(const tm_trial_result *r, const char *name)
 {
-    for (size_t i = 0; i < s->n_result; i++)
-        if (!strcmp(s->result[i]->name, name))
+    for (size_t i = 0; i < r->n_metric; i++)
+        if (!strcmp(r->def[i]->name, name))
             return r->metric[i];
     return NAN;
 }
@@ -957,6 +995,8 @@ tm_status tm_trial_run(const tm_trial_setup *s, tm_trial_work *w, uint64_t seed,
     memset(r, 0, sizeof *r);
     for (int i = 0; i < TM_METRIC_MAX; i++)
         r->metric[i] = NAN;
+    r->n_metric = s->n_result;
+    memcpy(r->def, s->result, s->n_result * sizeof *r->def);
     r->status = TM_OK;
     tm_error e;
     if (tm_field_generate(s->plan, w->fw, seed, trial, w->z, &e) != TM_OK) {

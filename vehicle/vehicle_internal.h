@@ -73,6 +73,8 @@ tm_status vi_params_parse(const tm_config *cfg, const char *sec, const tm_param_
                           void *params, tm_error *err);
 /** The entry of key in defs, or NULL. */
 const tm_param_def *vi_params_find(const tm_param_def *defs, size_t n, const char *key);
+/** The value of d in params, in the key's unit. */
+double vi_params_get(const tm_param_def *d, const void *params);
 /** Check v (in the key's unit) and store it in params. */
 tm_status vi_params_set(const tm_param_def *d, const char *sec, void *params, double v, tm_error *err);
 

@@ -478,6 +478,10 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **setup, tm
 void tm_trial_setup_free(tm_trial_setup *setup);
 /** The set-up's manoeuvre (its name: tm_trial_setup_maneuver(s)->name). */
 const tm_maneuver_ops *tm_trial_setup_maneuver(const tm_trial_setup *setup);
+/** The set-up's value of a numeric key of its vehicle, manoeuvre or ground parameter table
+ *  ("vehicle", "maneuver" or "ground"), in the key's unit (as in the INI; defaults
+ *  included); NaN when the key is not one of those tables'. */
+double tm_trial_setup_value(const tm_trial_setup *setup, const char *section, const char *key);
 /** The set-up's vehicle model. */
 const tm_vehicle_ops *tm_trial_setup_vehicle(const tm_trial_setup *setup);
 const char *tm_trial_setup_vehicle_name(const tm_trial_setup *setup);
@@ -527,6 +531,9 @@ typedef struct tm_trial_result {
     char message[512];                /**< failure message (time and cause) */
     double metric[TM_METRIC_MAX];     /**< metric i of tm_trial_setup_result_metric(), NaN
                                            where not computed */
+    size_t n_metric;                  /**< metrics of the set-up (metric[0..n_metric-1]) */
+    const tm_metric_def *def[TM_METRIC_MAX]; /**< their definitions (static: the result
+                                           stays self-describing after the set-up is freed) */
     size_t n_radius;                  /**< half-turn radii found */
     double radius[TM_MAX_HALF_TURNS]; /**< peak-to-trough half-turn radii [m] */
     size_t n_drift;
@@ -549,8 +556,7 @@ const tm_metric_def *tm_trial_setup_metric(const tm_trial_setup *setup, size_t i
 double tm_trial_metric_value(const tm_trial_setup *setup, const tm_trial_result *r, size_t i);
 /** Value of the metric called name in a trial's result; NaN when the trial does not
  *  compute it (any metric of metrics.json, not only the study list). */
-double tm_trial_result_get(const tm_trial_setup *setup, const tm_trial_result *r,
-                           const char *name);
+double tm_trial_result_get(const tm_trial_result *r, const char *name);
 
 /** Common trajectory columns (trajectory.csv starts with these; then the vehicle's extra
  *  columns): t_s, then the tm_vehicle_out fields of tm_vehicle_channels(). */
