@@ -1,5 +1,5 @@
 /*
- * crg.c — OpenCRG text export and import of a heightfield (SPEC §6).
+ * crg.c — OpenCRG text export and import of a heightfield (docs/road.md §6).
  *
  * What is written (tm_crg_write), line by line:
  *

@@ -1,7 +1,7 @@
 /*
  * field.c — 2-D isotropic road surfaces by a 2-D inverse FFT.
  *
- * Model (SPEC §1, docs/road.md): a real Gaussian field with isotropic two-sided 2-D PSD
+ * Model (docs/road.md §4): a real Gaussian field with isotropic two-sided 2-D PSD
  *     S(k) = A k^-(w+1),  k = |(kx, ky)| [cycles/m],
  *     A = Gd(n0) n0^w Gamma((w+1)/2) / (2 sqrt(pi) Gamma(w/2)),
  * for which every straight section has the one-sided 1-D PSD

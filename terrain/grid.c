@@ -2,7 +2,7 @@
  * grid.c — sampling a heightfield view (tm_grid) by bilinear interpolation.
  *
  * The grid holds z[ix*ny + iy] at x = x0 + ix*dx, v = v0 + iy*dy (x along the road, the slow
- * index; v lateral, positive to the left, as in OpenCRG's u/v frame, SPEC §6). A query
+ * index; v lateral, positive to the left, as in OpenCRG's u/v frame, docs/road.md §4). A query
  * (x, v) is mapped to the fractional indices t = (x - x0)/dx, s = (v - v0)/dy, clamped to
  * [0, nx-1] x [0, ny-1] (outside the grid the nearest edge value is returned: OpenCRG's
  * "keep last value" border mode), and the four surrounding nodes are blended with the

@@ -1,5 +1,5 @@
 /*
- * iri.c — International Roughness Index of a longitudinal profile (SPEC §5).
+ * iri.c — International Roughness Index of a longitudinal profile (docs/road.md §5).
  *
  * What it models: the "golden car" of the International Road Roughness Experiment, a
  * quarter car driven at V = 80 km/h over one wheel track ([Sayers 1995] "On the calculation

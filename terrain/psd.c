@@ -1,7 +1,7 @@
 /*
  * psd.c — verification of a road profile: Welch PSD, power-law fit, RMS, report.
  *
- * Welch's method (Welch 1967; SPEC §1): segments of L samples overlapping by a fraction r,
+ * Welch's method (Welch 1967; docs/road.md §5): segments of L samples overlapping by a fraction r,
  * each with its mean removed and a periodic Hann window w_j = (1 - cos(2 pi j / L)) / 2
  * applied, transformed with FFTW (r2c); the one-sided estimate
  *     P_k = c_k dx |Z_k|^2 / (L U),  U = (1/L) sum w_j^2,  c_k = 2 (1 for DC and Nyquist)

@@ -3,10 +3,10 @@
  * variance, the time-domain form, and validation of a road specification.
  *
  * Displacement PSD, one-sided, n in cycles/m (ISO 8608:2016 eq. (3); GB/T 7031-2005):
- *     Gd(n) = Gd(n0) (n/n0)^-w,  n0 = 0.1 cycles/m                        [SPEC §1]
+ *     Gd(n) = Gd(n0) (n/n0)^-w,  n0 = 0.1 cycles/m                 [docs/road.md §1]
  * Class k (A = 0 .. H = 7) has geometric-mean Gd(n0) = 16e-6 * 4^k m^3 and bounds at the
  * geometric means between classes: [8e-6 * 4^k, 32e-6 * 4^k) (A has no lower, H no upper
- * bound), as tabulated in SPEC §1.
+ * bound), as tabulated in ISO 8608 Table 1 and docs/road.md §1.
  * Time domain at constant speed v: f = v n, Gq(f) = Gd(n)/v                  [T] eq. 18
  */
 #include "terramc/terrain.h"
@@ -110,7 +110,7 @@ tm_status tm_road_spec_check(const tm_road_spec *s, size_t n, double dx, tm_erro
     return TM_OK;
 }
 
-/* ISO 8608 power law, SPEC §1. */
+/* ISO 8608 power law (ISO 8608:2016 eq. (3); docs/road.md §1). */
 double tm_road_psd_target(const tm_road_spec *s, double n)
 {
     return s->gd0 * pow(n / s->n0, -s->waviness);

@@ -1,6 +1,6 @@
 /*
  * test_ackermann.c — the Ackermann front-steer vehicle with MF 5.2 tyres (vehicle/ackermann.c,
- * SPEC §3.4): static equilibrium and per-wheel outputs, left/right mirror symmetry of a ramp
+ * docs/vehicles.md §12): static equilibrium and per-wheel outputs, left/right mirror symmetry of a ramp
  * steer, the self-centring sign of the aligning torque and steering-wheel torque, straight
  * running on a flat road, steady cornering (lateral acceleration = speed x yaw rate),
  * consistency of the extra columns with the scalar outputs, and bad input through the CLI
@@ -204,7 +204,7 @@ static void test_static_equilibrium_and_outputs(void **state)
     assert_double_equal(o.load_front, o.extra[15] + o.extra[16], 1e-9);
     assert_double_equal(o.rack_force, o.extra[19], 0.0);
     assert_double_equal(o.sw_torque, o.extra[20], 0.0);
-    /* rack behind the axle: feel torque = F_rack D_pinion / 2 (SPEC §3.4), D = 15 mm */
+    /* rack behind the axle: feel torque = F_rack D_pinion / 2 (docs/steering.md §4), D = 15 mm */
     assert_double_equal(o.sw_torque, o.rack_force * 0.015 / 2.0, 1e-12 * fabs(o.rack_force));
     free(z);
 }

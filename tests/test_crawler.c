@@ -1,5 +1,5 @@
 /*
- * test_crawler.c — the tracked crawler chassis of [C] (SPEC §3.3, vehicle/crawler.c):
+ * test_crawler.c — the tracked crawler chassis of [C] (docs/vehicles.md §11, vehicle/crawler.c):
  * commands and kinematic radii, mirror symmetry, slip signs of differential steering,
  * pivot and unilateral steering, straight running, the steering moment against the
  * classical formula, the Bekker static sinkage, bad input (library and command line).
@@ -98,7 +98,7 @@ static run_out run_cfg(const char *const *a, const char *const *b)
     return o;
 }
 
-/* Flat rigid ground (road.gd0 = 1e-14: a field of 1e-7 m), SPEC §3.3 drive input. */
+/* Flat rigid ground (road.gd0 = 1e-14: a field of 1e-7 m), [C] drive input. */
 static const char *const FLAT_TURN[] = {
     "vehicle.model=crawler", "road.gd0=1e-14", "road.length=12", "road.width=12", "road.dx=0.1",
     "road.dy=0.1", "ground.model=rigid", "ground.mu=0.7", "maneuver.drive_omega=4.5",
@@ -129,7 +129,7 @@ static void test_commands(void **state)
     assert_double_equal(c.speed, v, 1e-12);
     assert_true(isinf(c.kin_radius));
     assert_double_equal(c.kin_yaw_rate, 0.0, 0);
-    /* SPEC §3.3: cubic STEP from 0 at 1 s to full at 3 s by default */
+    /* [C]: cubic STEP from 0 at 1 s to full at 3 s by default */
     assert_int_equal(c.shape, TM_SHAPE_STEP);
     assert_double_equal(c.t_on, 1.0, 0);
     assert_double_equal(c.t_full, 3.0, 0);
@@ -246,7 +246,7 @@ static void test_differential_slips(void **state)
                   "torque inner %.1f outer %.1f N m, yaw %.4f rad/s\n",
                   m[TM_M_RADIUS_MEAN], Rk, m[TM_M_RADIUS_FIT], m[TM_M_SLIP_INNER], m[TM_M_SLIP_OUTER],
                   m[TM_M_TORQUE_INNER], m[TM_M_TORQUE_OUTER], m[TM_M_YAW_RATE_MEAN]);
-    /* SPEC §3.3: the outer track slips (> 0), the inner track skids (< 0) */
+    /* [C]: the outer track slips (> 0), the inner track skids (< 0) */
     assert_true(m[TM_M_SLIP_OUTER] > 0.0);
     assert_true(m[TM_M_SLIP_INNER] < 0.0);
     /* the outer track drives, the inner one brakes: it is pushed forward by the chassis */
@@ -327,7 +327,7 @@ static void test_steer_moment_theory(void **state)
         const double *m = o.r.metric;
         double G = MASS * 9.81, B = GAUGE, L = LENGTH, R = m[TM_M_RADIUS_FIT];
         double mu = 0.7 / (0.85 + 0.15 * R / B);
-        double theory = G * L * mu / 4.0; /* SPEC §3.3: G L mu / 8 per track, two tracks */
+        double theory = G * L * mu / 4.0; /* [C]: G L mu / 8 per track, two tracks */
         double ratio = m[TM_M_STEER_MOMENT] / o.steer_theory;
         print_message("%s %s: steering moment %.1f N m, theory %.1f N m (column %.1f), ratio %.3f; "
                       "outer drive force %.1f N, theory %.1f N\n",

@@ -1,9 +1,9 @@
 /*
- * test_crg.c — OpenCRG text export/import (terrain/crg.c, SPEC §6) and bilinear grid
+ * test_crg.c — OpenCRG text export/import (terrain/crg.c, docs/road.md §6) and bilinear grid
  * sampling (terrain/grid.c).
  *
  * Checks: tm_grid_sample is exact at nodes, exact for bilinear functions, clamps to the
- * edges, handles nx == 1 / ny == 1; tm_crg_write produces the SPEC §6 layout line by line
+ * edges, handles nx == 1 / ny == 1; tm_crg_write produces the docs/road.md §6 layout line by line
  * (blocks, keys, #:LRFI, channel names and order, $$$$, 10-character fields, at most 8 per
  * 80-character record as the ASAM OpenCRG format requires), the documented number format
  * and its precision (|error| <= 5e-8 m for |z| < 10 m); a write that fails leaves no file
@@ -299,7 +299,7 @@ static void test_crg_text_layout(void **state)
             assert_true(field[0] == ' ' || field[0] == '-');
         }
     }
-    /* The values SPEC §6 shows: "0.0000000-0.0111111" style, 7 decimals. */
+    /* The values docs/road.md §6 shows: "0.0000000-0.0111111" style, 7 decimals. */
     assert_memory_equal(lines[i] + 30, "-0.0111111", 10);
     assert_memory_equal(lines[i + 1] + 30, "-1.5000000", 10);
     assert_memory_equal(lines[i + 2] + 30, " 9.8765432", 10);

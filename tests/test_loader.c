@@ -1,5 +1,5 @@
 /*
- * test_loader.c — the skid-steer loader of [L]/[U] (vehicle/loader.c, SPEC §3.2): mirror
+ * test_loader.c — the skid-steer loader of [L]/[U] (vehicle/loader.c, docs/vehicles.md §10): mirror
  * symmetry, side pressures from wheel torques (both motor settings), pivot and unilateral
  * steering against the closed-form Coulomb-sliding solutions on flat rigid ground, the
  * published pressure band on a class B road, straight running, Bekker sinkage on soft soil,
@@ -130,7 +130,7 @@ static void test_mirror_symmetry(void **state)
 
 /* ------------------------------------------------------------------ hydraulics */
 
-/* SPEC §3.2: T_side = dp 2 Vm eta_m / (2 pi) at every recorded sample; the 350 mL/rev
+/* docs/vehicles.md §10: T_side = dp 2 Vm eta_m / (2 pi) at every recorded sample; the 350 mL/rev
  * setting leaves the motion alone (imposed speeds) and scales the pressure by 560/350. */
 static void test_pressure_from_torque(void **state)
 {

@@ -1,6 +1,6 @@
 /*
  * test_maneuver.c — the vehicle-independent manoeuvre layer (issue #6): command time
- * profiles (cubic STEP of SPEC §3.3, linear ramps of ramp_steer), manoeuvre names, the
+ * profiles (cubic STEP of [C]'s drive input, linear ramps of ramp_steer), manoeuvre names, the
  * metric list of a set-up, a model refusing a manoeuvre it does not do (library message
  * and CLI exit 2), and the new [maneuver] keys' range checks.
  */
@@ -24,7 +24,7 @@ static tm_command profile(tm_shape shape, double on, double full, double hold_en
     return c;
 }
 
-/* SPEC §3.3: 0 at 1 s, full at 3 s, the cubic u^2 (3 - 2u) between, C1 at both ends. */
+/* [C] drive input (docs/vehicles.md §9): 0 at 1 s, full at 3 s, u^2 (3 - 2u) between, C1. */
 static void test_step_profile(void **state)
 {
     (void)state;

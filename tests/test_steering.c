@@ -1,5 +1,5 @@
 /*
- * test_steering.c — steering system (SPEC §3.4, [S]): linkage closure, mirror symmetry,
+ * test_steering.c — steering system ([S], docs/steering.md): linkage closure, mirror symmetry,
  * inner > outer for rear and front racks, Ackermann error, arm-angle optimisation, steering
  * ratio, kingpin geometry against hand-computed values, moment signs, rack force by virtual
  * work, M_sw = F_rack D / 2, bad input.

@@ -1,6 +1,7 @@
 /*
  * ackermann.c — a four-wheel vehicle with rack-and-tie-rod (Ackermann) front steering and
- * Magic Formula 5.2 tyres (SPEC §3.4, [S], [P]), a tm_vehicle_ops model named "ackermann".
+ * Magic Formula 5.2 tyres ([S], [P]; docs/vehicles.md §12), a tm_vehicle_ops model named
+ * "ackermann".
  *
  * What it models (docs/vehicles.md §12 has the equations, signs and parameters):
  *  - planar motion of the whole vehicle (mass m = m_s + 4 m_u) in the world frame: the
@@ -28,7 +29,7 @@
  *    limited by the MF friction muy). Front wheels roll freely (rolling resistance only);
  *  - steering feel (outputs only, algebraic): kingpin moments of each front wheel's contact
  *    loads (tm_kingpin_moment_of: Fx, Fy, Fz, Mz), rack force (tm_linkage_rack_force) and
- *    steering-wheel torque (tm_steering_wheel_torque, M = F_rack D_pinion / 2, SPEC §3.4).
+ *    steering-wheel torque (tm_steering_wheel_torque, M = F_rack D_pinion / 2, docs/steering.md §4).
  *
  * State y (23): x, y, psi (CG and heading, world) | vx, vy (world), r (yaw rate) |
  *   z, s_p, s_r, z', s_p', s_r' (sprung body) | zw[4], zw'[4] (unsprung: height of the
@@ -272,8 +273,8 @@ static int steer_angles(const ack_params *p, double theta, double *s, double del
     return 0;
 }
 
-/* MF 5.2 pure lateral slip, SPEC §3.4 / [P] (tm_mf_lateral), camber 0; a tyre on the side
- * opposite to its .tir TYRESIDE is the mirror image: Fy(a) = -Fy0(-a), Mz(a) = -Mz0(-a). */
+/* MF 5.2 pure lateral slip, [P] §4.3.2 (tm_mf_lateral, docs/tyre.md), camber 0; a tyre on the
+ * side opposite to its .tir TYRESIDE is the mirror image: Fy(a) = -Fy0(-a), Mz(a) = -Mz0(-a). */
 static int tyre_lateral(const tm_mf_params *tp, int mirror, double Fz, double alpha,
                         double *Fy, double *Mz)
 {
@@ -450,7 +451,7 @@ static int ack_rhs(const void *vp, const tm_env *env, double t, const double *y,
     return ack_eval(vp, env, t, y, ydot, NULL);
 }
 
-/* Steering feel, SPEC §3.4 / [S]: kingpin moments of the front contact loads, the rack
+/* Steering feel, [S] (docs/steering.md §3-4): kingpin moments of the front contact loads, the rack
  * force that holds them and the torque on the steering wheel. The feel torque is minus
  * the driver's holding torque F_rack ds/dtheta = F_rack sigma D/2. */
 static int steering_feel(const ack_params *p, const ack_eval_out *ev, double *m_k, double *rack,

@@ -1,11 +1,11 @@
 /*
- * crawler.c — the all-hydraulic tracked crawler chassis of [C] (SPEC §3.3), a
+ * crawler.c — the all-hydraulic tracked crawler chassis of [C] (docs/vehicles.md §11), a
  * tm_vehicle_ops model.
  *
  * What it models: one rigid chassis on two rubber tracks (gauge B between the track centre
  * lines, contact length L, width b). Each track's sprocket speed is imposed by the
  * hydrostatic drive (stiff: the pump and motor hold the commanded speed whatever the load),
- *     omega_s(t) = level(t) * omega_cmd,s        level: the cubic STEP of SPEC §3.3,
+ *     omega_s(t) = level(t) * omega_cmd,s        level: the cubic STEP of [C]'s drive input,
  * and the ground forces follow from the slip between belt and ground. Planar dynamics of
  * the chassis (x, y, heading) with ride dynamics (heave, pitch, roll of the same rigid
  * body), track contact elements along each track exactly as the rear tracks of the tractor
@@ -31,13 +31,13 @@
  *   nearer the end where the belt enters contact). Slip velocity of an element relative
  *   to the ground s = (u - r omega_s, w) in the chassis frame; shear displacement
  *   j = |s| x_e / max(|r omega_s|, v_min) with x_e the distance from the entering end
- *   (SPEC §2: j(x) = i x); the shear force is the ground's capacity ([C] eq. 4.4 Janosi on
+ *   ([W]: j(x) = i x); the shear force is the ground's capacity ([C] eq. 4.4 Janosi on
  *   soil, Coulomb mu N with the same law on rigid ground) along -s. Resistances along the
  *   track: the soil's compaction resistance and the track's rolling resistance f N.
  *   Sprocket torque (reaction of the imposed speed): T_s = r * sum of the track's
  *   longitudinal shear forces.
  *
- * Outputs for SPEC §3.3 / §4: slips 1 - u_s / (r omega_s) with u_s = u -+ omega B/2,
+ * Outputs for [C] and docs/vehicles.md §9: slips 1 - u_s / (r omega_s) with u_s = u -+ omega B/2,
  *   sprocket torques, the steering resistance moment (yaw moment of the lateral shear
  *   forces about A, positive when it opposes the yaw rate — the moment of *all* ground
  *   forces is I_z alpha, zero in steady turning) and beside it the classical values:
@@ -156,44 +156,44 @@ static size_t crawler_state_size(const void *vp)
     return S_COUNT;
 }
 
-/* ------------------------------------------------------------------ SPEC §3.3 relations */
+/* ------------------------------------------------------------------ [C] relations */
 
 /* Kinematic turning radius of the chassis centre for inner/outer sprocket speed ratio k
- * (no slip): R = (B/2)(1 + k)/(1 - k). SPEC §3.3 */
+ * (no slip): R = (B/2)(1 + k)/(1 - k). [L] steering ratio, docs/vehicles.md §11 */
 static double kinematic_radius(double B, double k)
 {
     return 0.5 * B * (1.0 + k) / (1.0 - k);
 }
 
 /* Friction coefficient of the steering resistance at turning radius R:
- * mu = mu_max / (0.85 + 0.15 R/B). SPEC §3.3 ([C]) */
+ * mu = mu_max / (0.85 + 0.15 R/B). [C] */
 static double steer_mu(double mu_max, double R, double B)
 {
     return isfinite(R) ? mu_max / (0.85 + 0.15 * R / B) : 0.0;
 }
 
 /* Steering resistance moment of one track: M = G L mu / 8 (G the chassis weight, uniform
- * pressure over the contact length L). SPEC §3.3 ([C]) */
+ * pressure over the contact length L). [C] */
 static double steer_moment_per_track(double G, double L, double mu)
 {
     return G * L * mu / 8.0;
 }
 
-/* Drive force of the outer track: F2 = G f/2 + G L mu/(4 B). SPEC §3.3 ([C]) */
+/* Drive force of the outer track: F2 = G f/2 + G L mu/(4 B). [C] */
 static double outer_drive_force(double G, double f, double L, double mu, double B)
 {
     return 0.5 * G * f + G * L * mu / (4.0 * B);
 }
 
 /* Shear displacement of a belt point x_e behind the end where it entered contact, slip
- * velocity |s|, belt speed Vb: j = |s| x_e / max(|Vb|, v_min). SPEC §2 (j(x) = i x) */
+ * velocity |s|, belt speed Vb: j = |s| x_e / max(|Vb|, v_min). [W] (j(x) = i x) */
 static double shear_displacement(double smag, double xe, double Vb)
 {
     return smag * xe / fmax(fabs(Vb), V_MIN);
 }
 
 /* Longitudinal slip of a track: 1 - u / (r omega) (NaN when the belt stands still).
- * SPEC §3.3 ([L] rho = (vt - v)/vt) */
+ * [L] rho = (vt - v)/vt (docs/vehicles.md §11) */
 static double track_slip(double u, double Vb)
 {
     return fabs(Vb) >= 1e-3 ? 1.0 - u / Vb : NAN;
@@ -213,11 +213,11 @@ static double ground_mu_max(const crawler_params *p, const tm_env *env, double G
 
 /* ------------------------------------------------------------------ commands */
 
-/* Sprocket commands of the skid-steering manoeuvres (SPEC §3.3), d = +1 left (the left
+/* Sprocket commands of the skid-steering manoeuvres ([C]), d = +1 left (the left
  * track inner) / -1 right, w the outer sprocket speed:
  *   straight: both +w; pivot: inner -w, outer +w (0 <= R < B/2); unilateral: inner 0
  *   (braked, R = B/2); differential: inner k w with B/2 <= R(k) <= 2B.
- * The cubic STEP runs from step_start to step_end (default 1 s to 3 s, SPEC §3.3). */
+ * The cubic STEP runs from step_start to step_end (default 1 s to 3 s, [C]). */
 static tm_status crawler_command(const void *vp, const tm_maneuver *man, tm_command *cmd, tm_error *err)
 {
     const crawler_params *p = vp;
@@ -241,7 +241,7 @@ static tm_status crawler_command(const void *vp, const tm_maneuver *man, tm_comm
         if (!(R >= 0.5 * B * (1.0 - 1e-12) && R <= 2.0 * B * (1.0 + 1e-12)))
             return tm_error_set(err, TM_EINVAL,
                                 "[maneuver] speed_ratio = %g gives the kinematic radius (B/2)(1+k)/(1-k) = %.3g m, "
-                                "outside [B/2, 2B] = [%.3g, %.3g] m of differential steering (SPEC §3.3): "
+                                "outside [B/2, 2B] = [%.3g, %.3g] m of differential steering ([C]): "
                                 "valid range of speed_ratio [0, 0.6] (use pivot for k < 0)",
                                 k, R, 0.5 * B, 2.0 * B);
         break;

@@ -5,7 +5,7 @@
  * deform, so the normal force is the contact element's own spring and damper,
  *     N = k_e delta + c_e d(delta)/dt   while in contact (N >= 0),
  * (the multibody package's own penalty values, 1e4 N/m with exponent 2, would let a 2 t
- * tractor sink 1.4 m; the tyre and track stiffness dominate, SPEC §2). Friction follows a
+ * tractor sink 1.4 m; the tyre and track stiffness dominate, docs/vehicles.md §2). Friction follows a
  * shear-displacement law of the Janosi form with Coulomb limit mu N:
  *     F = mu N (1 - exp(-j/K))                                              (assumed K)
  *
@@ -20,7 +20,7 @@
  * resistance per unit width  b (kc/b + kphi) (z^(n+1) - z_max^(n+1)) / (n+1)   ([W], Bekker's
  * motion resistance, applied to the increment over z_max).
  *
- * Soil presets (SPEC §2, Wong's tables, SI); unloading k0 and Au are not in SPEC §2:
+ * Soil presets ([W] soil tables, SI); unloading k0 and Au are not in those tables:
  * assumed from Wong's measurements on sandy loam (k0 ~ 0, Au ~ 5e8 Pa/m^2 order), the
  * same for both presets — see docs/vehicles.md.
  */
@@ -40,7 +40,7 @@ tm_status tm_soil_preset(const char *name, tm_soil *s)
         return TM_EINVAL;
     if (!strcmp(name, "sandy_loam")) {
         /* n 0.7, kc 5.27 kN/m^(n+1), kphi 1515.04 kN/m^(n+2), c 1.72 kPa, phi 29 deg,
-         * K 0.025 m (typical) — SPEC §2 (Wong) */
+         * K 0.025 m (typical) — [W] (docs/vehicles.md §2) */
         snprintf(s->name, sizeof s->name, "sandy_loam");
         s->n = 0.7;
         s->kc = 5.27e3;

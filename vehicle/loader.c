@@ -1,6 +1,6 @@
 /*
  * loader.c — the skid-steer wheeled loader of [L] (Ren et al., Jilin University) with the
- * tyre and ride values of [U], a tm_vehicle_ops model (SPEC §3.2).
+ * tyre and ride values of [U], a tm_vehicle_ops model (docs/vehicles.md §10).
  *
  * What it models: one rigid body on four tyres at (+-L/2, +-B/2) from the reference point
  * A (the centre of the four contact patches), no differential and no steered wheels. The
@@ -25,7 +25,7 @@
  * Tyres on rigid ground (one contact per tyre): N from the ground model with the tyre's
  *   vertical stiffness and damping ([U] 575 000 N/m, 8 350 N s/m); longitudinal slip
  *   kappa = (r omega - u)/D, lateral slip tan(alpha) = -w/D, D = max(|r omega|, |u|, v_min)
- *   (SPEC §3.2 slip rate rho = (vt - v)/vt, regularised); pure-slip forces by the Magic
+ *   ([L] slip rate rho = (vt - v)/vt, regularised); pure-slip forces by the Magic
  *   Formula basic form of [L] with load-dependent D = mu(Fz) Fz and B from the slip and
  *   cornering stiffness ([U] 54 000 N/rad at the nominal load), combined by the slip-vector
  *   (similarity) rule F = F0(|s|) s/|s| — a friction ellipse when sliding. The motor holds
@@ -41,7 +41,7 @@
  *   element's distance from the front of the patch; the shear acts against the slip
  *   velocity s; the compaction resistance opposes the motion. No relaxation here: the
  *   shear builds up with j already (the relaxation states follow the steady values).
- * Hydraulics (SPEC §3.2): side pressure dp = 2 pi (T_front + T_rear) / (2 Vm eta_m); the
+ * Hydraulics (docs/vehicles.md §10): side pressure dp = 2 pi (T_front + T_rear) / (2 Vm eta_m); the
  *   pump flow bounds the wheel speed: omega_max = 2 pi V_p n_e eta_v / (2 Vm).
  *
  * Parameters: examples/vehicles/loader.ini and docs/vehicles.md §10 mark each value
@@ -247,7 +247,7 @@ static void tyre_forces(const loader_params *p, double N, double kappa, double t
     *fy = mf_basic(sig, By, p->mf_Cy, Dy, p->mf_Ey) * tana / sig;
 }
 
-/* Slip denominator D = max(|r omega|, |u|, v_min): SPEC §3.2 slip rate rho = (vt - v)/vt
+/* Slip denominator D = max(|r omega|, |u|, v_min): [L] slip rate rho = (vt - v)/vt
  * with vt = r omega, made symmetric for braking and bounded near standstill. */
 static double slip_denominator(const loader_params *p, double V, double u)
 {
@@ -255,7 +255,7 @@ static double slip_denominator(const loader_params *p, double V, double u)
 }
 
 /* Shear displacement of a soil plate x_f behind the front of the patch: [U] eq. 5,
- * j = (v/(r omega) - 1)(l/2 - y), SPEC §2 j = i x, with the slip velocity's magnitude
+ * j = (v/(r omega) - 1)(l/2 - y), [W] j = i x, with the slip velocity's magnitude
  * (longitudinal and lateral) over the slip denominator. */
 static double shear_displacement(double slip_speed, double x_front, double D)
 {
@@ -269,7 +269,7 @@ static double relaxation_rate(const loader_params *p, double V)
     return V / p->relax_length;
 }
 
-/* SPEC §3.2: motor torque T = dp Vm eta_m / (2 pi); the two motors of a side in parallel
+/* docs/vehicles.md §10: motor torque T = dp Vm eta_m / (2 pi); the two motors of a side in parallel
  * share the side pressure: dp = 2 pi (T_front + T_rear) / (2 Vm eta_m)  [Pa]. */
 static double side_pressure(const loader_params *p, double T_side)
 {
@@ -278,7 +278,7 @@ static double side_pressure(const loader_params *p, double T_side)
 }
 
 /* Largest wheel speed the pump's flow allows: Q = V_p n_e eta_v feeds two motors of Vm
- * in parallel, omega_max = 2 pi Q / (2 Vm)  [rad/s] (SPEC §3.2: pump 45 mL/rev at
+ * in parallel, omega_max = 2 pi Q / (2 Vm)  [rad/s] ([L] Table 1: pump 45 mL/rev at
  * 2400 rpm, motors 350/560 mL/rev [L]). */
 static double max_wheel_speed(const loader_params *p)
 {
@@ -286,7 +286,7 @@ static double max_wheel_speed(const loader_params *p)
     return 2.0 * M_PI * Q / (2.0 * p->motor_displacement_ml * 1e-6);
 }
 
-/* SPEC §3.2 steering ratio i = R/(S/2) = (Vr + Vl)/(Vr - Vl): with inner/outer speed ratio
+/* [L] steering ratio i = R/(S/2) = (Vr + Vl)/(Vr - Vl): with inner/outer speed ratio
  * k the kinematic radius of A is R = (B/2)(1 + k)/(1 - k). */
 static double kinematic_radius(double B, double k)
 {
@@ -502,7 +502,7 @@ static const char *const *loader_columns(const void *vp, size_t *n)
     return LOADER_COLUMNS;
 }
 
-/* Slip of one side (SPEC §3.2 slip rate rho = (vt - v)/vt = 1 - v/(r omega)); NaN when the
+/* Slip of one side ([L] slip rate rho = (vt - v)/vt = 1 - v/(r omega)); NaN when the
  * side's wheels stand still. */
 static double side_slip_rate(double u_side, double V)
 {

@@ -1,8 +1,9 @@
 /*
- * metrics.c — the test-procedure metrics of SPEC §4 and the ride figure of SPEC §5.
+ * metrics.c — the test-procedure metrics of [T] §4 and the ride figure of ISO 2631-1
+ * (docs/vehicles.md §5).
  *
  * - Speed statistics: max, min, mean and standard deviation (Welford's update).
- * - Turning test ([T] §4, SPEC §4): the relative position of the reference point in one
+ * - Turning test ([T] §4, docs/vehicles.md §5): the relative position of the reference point in one
  *   coordinate oscillates once per turn; every peak-to-trough difference is a diameter, so
  *   radius = (peak - trough)/2 per half turn; the lateral drift ("sliding width") is the
  *   change between successive peaks and between successive troughs.
@@ -80,7 +81,7 @@ size_t tm_turn_radii(const double *q, size_t n, size_t min_sep, double *radius, 
     for (size_t k = 0; k + 1 < ne && nr < max; k++)
         radius[nr++] = fabs(q[ext_i[k]] - q[ext_i[k + 1]]) / 2.0;
     size_t nd = 0;
-    /* peaks first (peak1->2, peak2->3, ...), then troughs, as SPEC §4 lists them */
+    /* peaks first (peak1->2, peak2->3, ...), then troughs, as [T] §4 lists them */
     for (int type = 1; type >= -1; type -= 2) {
         size_t prev = (size_t)-1;
         for (size_t k = 0; k < ne && nd < max; k++) {

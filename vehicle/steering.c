@@ -1,5 +1,5 @@
 /*
- * steering.c — front-wheel (Ackermann) steering system (SPEC §3.4, [S]).
+ * steering.c — front-wheel (Ackermann) steering system ([S]; docs/steering.md).
  *
  * What it models
  *   1. The rack-and-tie-rod steering trapezoid, rack behind or in front of the axle, as a
@@ -8,10 +8,10 @@
  *        wheel -> rack (closed form):  s = A_y -+ h -+ sqrt(L_t^2 - (A_x - x_r)^2)
  *        rack -> wheel (circle-circle intersection of |A - P| = r_a and |A - B| = L_t), on the
  *        branch of the straight-ahead assembly (sign of (B - P) x (A - P) kept).
- *      Ideal Ackermann: cot(d_o) - cot(d_i) = K / W (SPEC §3.4); the error is
+ *      Ideal Ackermann: cot(d_o) - cot(d_i) = K / W (docs/steering.md §2); the error is
  *      inner(linkage) - inner(ideal). The arm angle minimising its RMS over the steering range
  *      is found by a coarse scan then a golden-section search.
- *   2. Kingpin geometry (SPEC §3.4, [S]): n = r tan nu + dx (trail), s_r = dy - r tan lambda
+ *   2. Kingpin geometry ([S]; docs/steering.md §3): n = r tan nu + dx (trail), s_r = dy - r tan lambda
  *      (scrub radius), alpha_M = atan(n / s_r), l_M = sqrt(n^2 + s_r^2),
  *      beta = atan(sqrt(tan^2 nu + tan^2 lambda)).
  *      Moment about the kingpin: M_k = e . (rho x F) + e . (0, 0, M_z), e the upward kingpin
@@ -19,7 +19,7 @@
  *      kingpin's ground point G to the contact centre C = (-n, s_r, 0) at straight-ahead; when
  *      steered, the knuckle turns rigidly about e and C is the lowest point of the wheel disc.
  *   3. Transfer: each tie rod balances its kingpin: M_k + cos(beta) (a x t)_z F_t = 0; the rack
- *      needs F_rack = sum F_t t_y; steering wheel M_sw = F_rack D_pinion / 2 (SPEC §3.4, [S]).
+ *      needs F_rack = sum F_t t_y; steering wheel M_sw = F_rack D_pinion / 2 ([S]; docs/steering.md §4).
  *
  * Assumptions: rigid, frictionless, planar linkage (the arm plane is taken as horizontal; the
  * kingpin inclination enters the transfer only via cos beta); left/right mirror images.
@@ -308,7 +308,7 @@ tm_status tm_linkage_rack_from_outer(const tm_linkage *lk, double delta_o, doubl
     return tm_linkage_inner_from_outer(lk, delta_o, &di, s, err);
 }
 
-/* Ideal Ackermann, SPEC §3.4: cot(d_o) - cot(d_i) = K / W  =>  tan d_i = t / (1 - (K/W) t),
+/* Ideal Ackermann (docs/steering.md §2): cot(d_o) - cot(d_i) = K / W  =>  tan d_i = t / (1 - (K/W) t),
  * t = tan|d_o|; atan2 keeps d_i in (0, 180 deg) when the denominator passes zero. */
 double tm_ackermann_inner_ideal(double delta_o, double track, double wheelbase)
 {
@@ -365,7 +365,7 @@ tm_status tm_linkage_steering_ratio(const tm_linkage *lk, double delta_o, double
     return TM_OK;
 }
 
-/* Pinion: rack travel = pinion radius x steering-wheel angle (SPEC §3.4). */
+/* Pinion: rack travel = pinion radius x steering-wheel angle (docs/steering.md §2). */
 tm_status tm_pinion_wheel_angle(double s, double pinion_radius, double *theta_sw, tm_error *err)
 {
     if (!isfinite(pinion_radius) || pinion_radius <= 0.0)
@@ -493,21 +493,21 @@ tm_status tm_linkage_optimise_arm(const tm_linkage_params *params, double wheelb
     return TM_OK;
 }
 
-/* ---- kingpin geometry, SPEC §3.4 [S] ------------------------------------------------------- */
+/* ---- kingpin geometry, [S] (docs/steering.md §3) ------------------------------------------- */
 
-/* SPEC §3.4 [S]: alpha_M = atan((r tan nu + dx) / (dy - r tan lambda)). */
+/* [S] (docs/steering.md §3): alpha_M = atan((r tan nu + dx) / (dy - r tan lambda)). */
 double tm_kingpin_alpha_m(double r, double nu, double lambda, double dx, double dy)
 {
     return atan2(r * tan(nu) + dx, dy - r * tan(lambda));
 }
 
-/* SPEC §3.4 [S]: l_M = sqrt((r tan nu + dx)^2 + (dy - r tan lambda)^2). */
+/* [S] (docs/steering.md §3): l_M = sqrt((r tan nu + dx)^2 + (dy - r tan lambda)^2). */
 double tm_kingpin_lever(double r, double nu, double lambda, double dx, double dy)
 {
     return hypot(r * tan(nu) + dx, dy - r * tan(lambda));
 }
 
-/* SPEC §3.4 [S]: beta = atan(sqrt(tan^2 nu + tan^2 lambda)). */
+/* [S] (docs/steering.md §3): beta = atan(sqrt(tan^2 nu + tan^2 lambda)). */
 double tm_kingpin_beta(double nu, double lambda)
 {
     double tn = tan(nu), tl = tan(lambda);
@@ -679,7 +679,7 @@ tm_status tm_linkage_rack_force(const tm_linkage *lk, const tm_kingpin *kp, doub
     return TM_OK;
 }
 
-/* SPEC §3.4 [S]: M_sw = F_rack * D_pinion / 2. */
+/* [S] (docs/steering.md §4): M_sw = F_rack * D_pinion / 2. */
 tm_status tm_steering_wheel_torque(double rack_force, double pinion_diameter, double *m_sw,
                                    tm_error *err)
 {

@@ -36,7 +36,7 @@
  *   ground model (rigid: the track's own stiffness; soft soil: Bekker with the soil memory
  *   of the elements ahead); slip velocity s = (u - r omega_s, w) in the track frame; shear
  *   displacement j = |s| x_f / max(|r omega_s|, v_min) with x_f the element's distance from
- *   the front of the patch (SPEC §2: j(x) = i x); shear force = ground capacity along -s.
+ *   the front of the patch ([W]: j(x) = i x); shear force = ground capacity along -s.
  *   Sprocket: J omega_s' = T_s - r F_u,s. Drive: T_total = Kp e + Ki I, e = omega_cmd -
  *   mean(omega_L, omega_R), split equally (open differential), |T_s| <= T_max.
  * Front tyres: vertical spring-damper (rigid) or plate on soil; lateral force

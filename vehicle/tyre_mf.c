@@ -1,8 +1,8 @@
 /*
  * tyre_mf.c — Magic Formula 5.2, pure lateral slip: side force Fy0 and self-aligning
- * torque Mz0 (SPEC §3.4; [P] Pacejka, Tire and Vehicle Dynamics, 3rd ed., §4.3.2).
+ * torque Mz0 (docs/tyre.md; [P] Pacejka, Tire and Vehicle Dynamics, 3rd ed., §4.3.2).
  *
- * Side force (SPEC §3.4, [P] eqs. 4.E19-4.E30 in MF 5.2 form):
+ * Side force ([P] eqs. 4.E19-4.E30 in MF 5.2 form):
  *     Fz0' = Fz0 LFZO,  dfz = (Fz - Fz0')/Fz0',  gamma_y = gamma LGAY
  *     SHy  = (PHY1 + PHY2 dfz) LHY + PHY3 gamma_y
  *     SVy  = Fz [(PVY1 + PVY2 dfz) LVY + (PVY3 + PVY4 dfz) gamma_y] LMUY
@@ -52,42 +52,42 @@ void tm_mf_params_default(tm_mf_params *p)
     p->lgay = p->ltr = p->lres = p->lgaz = 1.0;
 }
 
-/* ------------------------------------------------------------- side force, SPEC §3.4 */
+/* ------------------------------------------------------------- side force, [P] §4.3.2 */
 
-/* Normalised load increment: dfz = (Fz - Fz0')/Fz0', Fz0' = Fz0 LFZO. SPEC §3.4, [P] eq. 4.E2 */
+/* Normalised load increment: dfz = (Fz - Fz0')/Fz0', Fz0' = Fz0 LFZO. [P] eq. 4.E2 */
 static double mf_dfz(const tm_mf_params *p, double Fz)
 {
     const double fz0p = p->fnomin * p->lfzo;
     return (Fz - fz0p) / fz0p;
 }
 
-/* Horizontal shift SHy = (PHY1 + PHY2 dfz) LHY + PHY3 gamma_y. SPEC §3.4, [P] eq. 4.E27 */
+/* Horizontal shift SHy = (PHY1 + PHY2 dfz) LHY + PHY3 gamma_y. [P] eq. 4.E27 */
 static double mf_SHy(const tm_mf_params *p, double dfz, double gy)
 {
     return (p->phy1 + p->phy2 * dfz) * p->lhy + p->phy3 * gy;
 }
 
 /* Vertical shift SVy = Fz [(PVY1 + PVY2 dfz) LVY + (PVY3 + PVY4 dfz) gamma_y] LMUY.
- * SPEC §3.4, [P] eq. 4.E28-4.E29 */
+ * [P] eq. 4.E28-4.E29 */
 static double mf_SVy(const tm_mf_params *p, double Fz, double dfz, double gy)
 {
     return Fz * ((p->pvy1 + p->pvy2 * dfz) * p->lvy + (p->pvy3 + p->pvy4 * dfz) * gy) * p->lmuy;
 }
 
-/* Shape factor Cy = PCY1 LCY. SPEC §3.4, [P] eq. 4.E21 */
+/* Shape factor Cy = PCY1 LCY. [P] eq. 4.E21 */
 static double mf_Cy(const tm_mf_params *p) { return p->pcy1 * p->lcy; }
 
-/* Friction muy = (PDY1 + PDY2 dfz)(1 - PDY3 gamma_y^2) LMUY. SPEC §3.4, [P] eq. 4.E23 */
+/* Friction muy = (PDY1 + PDY2 dfz)(1 - PDY3 gamma_y^2) LMUY. [P] eq. 4.E23 */
 static double mf_muy(const tm_mf_params *p, double dfz, double gy)
 {
     return (p->pdy1 + p->pdy2 * dfz) * (1.0 - p->pdy3 * gy * gy) * p->lmuy;
 }
 
-/* Peak factor Dy = muy Fz. SPEC §3.4, [P] eq. 4.E22 */
+/* Peak factor Dy = muy Fz. [P] eq. 4.E22 */
 static double mf_Dy(double muy, double Fz) { return muy * Fz; }
 
 /* Curvature Ey = (PEY1 + PEY2 dfz)(1 - (PEY3 + PEY4 gamma_y) sgn(alpha_y)) LEY, <= 1.
- * SPEC §3.4, [P] eq. 4.E24 */
+ * [P] eq. 4.E24 */
 static double mf_Ey(const tm_mf_params *p, double dfz, double gy, double ay)
 {
     const double e = (p->pey1 + p->pey2 * dfz) * (1.0 - (p->pey3 + p->pey4 * gy) * sgn(ay)) * p->ley;
@@ -95,21 +95,21 @@ static double mf_Ey(const tm_mf_params *p, double dfz, double gy, double ay)
 }
 
 /* Cornering stiffness Ky = PKY1 Fz0 sin(2 atan(Fz/(PKY2 Fz0 LFZO))) (1 - PKY3|gamma_y|) LFZO LKY.
- * SPEC §3.4, [P] eq. 4.E25 (MF 5.2 form) */
+ * [P] eq. 4.E25 (MF 5.2 form) */
 static double mf_Ky(const tm_mf_params *p, double Fz, double gy)
 {
     return p->pky1 * p->fnomin * sin(2.0 * atan(Fz / (p->pky2 * p->fnomin * p->lfzo))) *
            (1.0 - p->pky3 * fabs(gy)) * p->lfzo * p->lky;
 }
 
-/* Stiffness factor By = Ky/(Cy Dy). SPEC §3.4, [P] eq. 4.E26 */
+/* Stiffness factor By = Ky/(Cy Dy). [P] eq. 4.E26 */
 static double mf_By(double Ky, double Cy, double Dy)
 {
     const double cd = Cy * Dy;
     return cd != 0.0 ? Ky / cd : 0.0;
 }
 
-/* Fy0 = Dy sin(Cy atan(By ay - Ey (By ay - atan(By ay)))) + SVy. SPEC §3.4, [P] eq. 4.E19 */
+/* Fy0 = Dy sin(Cy atan(By ay - Ey (By ay - atan(By ay)))) + SVy. [P] eq. 4.E19 */
 static double mf_Fy0(double By, double Cy, double Dy, double Ey, double SVy, double ay)
 {
     const double x = By * ay;
@@ -187,7 +187,7 @@ static double mf_Mzr(double Br, double Dr, double ar, double alpha)
     return Dr * cos(atan(Br * ar)) * cos(alpha);
 }
 
-/* Mz0 = -t Fy0 + Mzr. SPEC §3.4, [P] eq. 4.E31 */
+/* Mz0 = -t Fy0 + Mzr. [P] eq. 4.E31 */
 static double mf_Mz0(double t, double Fy0, double Mzr) { return -t * Fy0 + Mzr; }
 
 tm_status tm_mf_lateral(const tm_mf_params *p, double Fz, double alpha, double gamma,

@@ -1,7 +1,7 @@
 /*
  * terramc/steering.h — front-wheel (Ackermann) steering system: rack-and-tie-rod trapezoid
  * linkage, kingpin geometry, and the moment chain tyre -> kingpin -> tie rod -> rack ->
- * pinion -> steering wheel (SPEC §3.4, [S]).
+ * pinion -> steering wheel ([S]; docs/steering.md).
  *
  * What it models
  *   Linkage (top view, rigid links, planar): two kingpins a track K apart, a steering arm of
@@ -12,7 +12,7 @@
  *   circle-circle intersection (arm circle about the kingpin, tie-rod circle about the rack
  *   joint) on the branch continuous with straight-ahead. Compared with the ideal Ackermann
  *   relation cot(d_o) - cot(d_i) = K / W.
- *   Kingpin (SPEC §3.4, [S]): with static radius r, caster nu, kingpin inclination lambda and
+ *   Kingpin ([S]; docs/steering.md §3): with static radius r, caster nu, kingpin inclination lambda and
  *   wheel-centre offsets dx, dy the ground-plane lever between the kingpin's ground point and
  *   the contact centre has length l_M and angle alpha_M; beta is the angle between the vertical
  *   and the kingpin axis. The moment about the kingpin of the contact forces and the
@@ -32,7 +32,7 @@
  * friction or toe; the two sides are mirror images.
  *
  * References: [S] M. Drakulić et al., "Development of mathematical model for design of vehicle
- * steering system", IOP Conf. Ser. Mater. Sci. Eng. 1271 (2022) 012009; SPEC §3.4.
+ * steering system", IOP Conf. Ser. Mater. Sci. Eng. 1271 (2022) 012009; docs/steering.md.
  */
 #ifndef TERRAMC_STEERING_H
 #define TERRAMC_STEERING_H
@@ -119,7 +119,7 @@ tm_status tm_linkage_rack_from_outer(const tm_linkage *lk, double delta_o, doubl
 tm_status tm_linkage_inner_from_outer(const tm_linkage *lk, double delta_o, double *delta_i,
                                       double *s, tm_error *err);
 
-/** Ideal Ackermann inner angle [rad] from cot(d_o) - cot(d_i) = K / W (SPEC §3.4), signed
+/** Ideal Ackermann inner angle [rad] from cot(d_o) - cot(d_i) = K / W (docs/steering.md §2), signed
  *  like delta_o; 0 at delta_o = 0. track K [m] and wheelbase W [m] must be > 0 (else NaN). */
 double tm_ackermann_inner_ideal(double delta_o, double track, double wheelbase);
 
@@ -171,7 +171,7 @@ tm_status tm_linkage_optimise_arm(const tm_linkage_params *params, double wheelb
                                   double gamma_lo, double gamma_hi, tm_arm_optimum *out,
                                   tm_error *err);
 
-/* ---- Kingpin (steering axis) geometry, SPEC §3.4 [S] ------------------------------------- */
+/* ---- Kingpin (steering axis) geometry, [S] (docs/steering.md §3) ------------------------- */
 
 /** Kingpin geometry parameters of one (left) wheel; the right wheel is its mirror image. */
 typedef struct tm_kingpin_params {
@@ -197,14 +197,14 @@ typedef struct tm_kingpin {
     double axis[3];      /**< upward kingpin unit vector, left wheel, vehicle frame */
 } tm_kingpin;
 
-/** alpha_M = atan((r tan nu + dx) / (dy - r tan lambda)) [rad] (SPEC §3.4, [S]); atan2 is used
+/** alpha_M = atan((r tan nu + dx) / (dy - r tan lambda)) [rad] ([S]; docs/steering.md §3); atan2 is used
  *  so that a zero or negative scrub radius gives the angle in the correct quadrant. */
 double tm_kingpin_alpha_m(double r, double nu, double lambda, double dx, double dy);
 
-/** l_M = sqrt((r tan nu + dx)^2 + (dy - r tan lambda)^2) [m] (SPEC §3.4, [S]). */
+/** l_M = sqrt((r tan nu + dx)^2 + (dy - r tan lambda)^2) [m] ([S]; docs/steering.md §3). */
 double tm_kingpin_lever(double r, double nu, double lambda, double dx, double dy);
 
-/** beta = atan(sqrt(tan^2 nu + tan^2 lambda)) [rad] (SPEC §3.4, [S]). */
+/** beta = atan(sqrt(tan^2 nu + tan^2 lambda)) [rad] ([S]; docs/steering.md §3). */
 double tm_kingpin_beta(double nu, double lambda);
 
 /** Validate and derive. TM_EINVAL naming the value and range on bad input. */
@@ -261,7 +261,7 @@ tm_status tm_linkage_rack_force(const tm_linkage *lk, const tm_kingpin *kp, doub
                                 double m_left, double m_right, tm_rack_force *out,
                                 tm_error *err);
 
-/** Steering-wheel torque M_sw = F_rack * D_pinion / 2 [N m] (SPEC §3.4, [S]); D_pinion is the
+/** Steering-wheel torque M_sw = F_rack * D_pinion / 2 [N m] ([S]; docs/steering.md §4); D_pinion is the
  *  pinion pitch diameter [m], > 0. */
 tm_status tm_steering_wheel_torque(double rack_force, double pinion_diameter, double *m_sw,
                                    tm_error *err);

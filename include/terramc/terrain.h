@@ -16,7 +16,7 @@
  * z[ix * ny + iy], x = ix*dx, v = v_right + iy*dy with v_right = -(ny-1)*dy/2 (v positive to
  * the left, as in OpenCRG).
  *
- * References: see docs/road.md and ../shared/SPEC.md §1, §5, §6.
+ * References: see docs/road.md (§1, §5, §6 and its reference list).
  */
 #ifndef TERRAMC_TERRAIN_H
 #define TERRAMC_TERRAIN_H
@@ -238,7 +238,7 @@ tm_status tm_psd_fit_powerlaw(const double *freq, const double *psd, size_t nbin
 double tm_rms(const double *z, size_t n);
 
 /**
- * International Roughness Index (SPEC §5; Sayers 1995, ASTM E1926): the golden-car
+ * International Roughness Index (docs/road.md §5; Sayers 1995, ASTM E1926): the golden-car
  * quarter-car run at 80 km/h over the profile after a 0.25 m moving average, integrated
  * with SUNDIALS CVODE; the integral of |zs' - zu'| is exact between CVODE's roots (the
  * standard's program samples it at the profile points instead: ~1e-5 relative at 0.05 m).
@@ -274,7 +274,7 @@ tm_status tm_road_analyse(const double *z, size_t n, double dx, const tm_road_sp
 /* ---------------------------------------------------------------- files */
 
 /**
- * Write a 2-D field as OpenCRG text (SPEC §6) to path, atomically (temp file in the same
+ * Write a 2-D field as OpenCRG text (docs/road.md §6) to path, atomically (temp file in the same
  * directory, then rename). comment lines ('\n'-separated) go into the $CT block (may be
  * NULL). Needs nx, ny >= 2. Values are %.7f in 10-character fields (absolute error <= 5e-8 m
  * for |z| < 10 m; fewer decimals beyond), NaN as *missing*; rows of more than 8 values wrap

@@ -2,7 +2,7 @@
  * terramc/tyre.h — the vehicle module's tyre sub-API: Magic Formula 5.2 pure lateral slip
  * (side force Fy0 and self-aligning torque Mz0) with parameters from a .tir property file.
  *
- * Model: SPEC §3.4 and [P] = H.B. Pacejka, *Tire and Vehicle Dynamics*, 3rd ed., §4.3.2,
+ * Model (docs/tyre.md): [P] = H.B. Pacejka, *Tire and Vehicle Dynamics*, 3rd ed., §4.3.2,
  * in the MF-Tyre 5.2 form (camber terms gamma_y = gamma LGAY, gamma_z = gamma LGAZ; the
  * 3rd-edition extension terms QBZ6, QDZ10, QDZ11 are read and default to 0, which gives
  * MF 5.2 exactly). Steady state: cos'(alpha) = cos(alpha), no turn slip, no pressure terms.
@@ -108,7 +108,7 @@ typedef struct tm_mf_params {
 /** The MF 5.2 defaults: scaling factors 1, all other coefficients 0, tyreside "LEFT". */
 void tm_mf_params_default(tm_mf_params *p);
 
-/** Result of tm_mf_lateral: the forces and every intermediate of SPEC §3.4. */
+/** Result of tm_mf_lateral: the forces and every intermediate of [P] §4.3.2 (docs/tyre.md). */
 typedef struct tm_mf_out {
     double Fy0;     /**< pure-slip side force [N] */
     double Mz0;     /**< pure-slip self-aligning torque [N m] */
