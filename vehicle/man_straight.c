@@ -1,5 +1,5 @@
 /*
- * man_straight.c — the straight-line offset test (docs/vehicles.md §4, after [T] §4 and
+ * man_straight.c — the straight-line offset test (docs/vehicles.md §5, after [T] §4 and
  * GB/T 6229): the vehicle starts at rest on the marked line, heading initial_heading_deg off
  * it and lateral_offset beside it, drives `distance` metres at `speed`, and the lateral
  * offsets of its front and rear reference points from the line at the end are the result
@@ -26,7 +26,7 @@ typedef struct straight_params {
 #define P(f) offsetof(straight_params, f)
 #define PT TM_PARAM_PER_TRIAL
 static const tm_param_def KEYS[] = {
-    {"speed", "m/s", 0.0, 60.0, "test procedure (docs/vehicles.md §4): 1.5 m/s", P(speed), 0, TM_PARAM_LO_OPEN | PT},
+    {"speed", "m/s", 0.0, 60.0, "test procedure (docs/vehicles.md §5): 1.5 m/s", P(speed), 0, TM_PARAM_LO_OPEN | PT},
     {"distance", "m", 0.0, 1e5, "test procedure: 20 m", P(distance), 0, TM_PARAM_LO_OPEN},
     {"initial_heading_deg", "deg", -30.0, 30.0, "the driver's alignment error, 0", P(initial_heading), 0, TM_PARAM_DEG | PT},
     {"lateral_offset", "m", -5.0, 5.0, "start offset from the line, 0", P(lateral_offset), 0, PT},

@@ -1,5 +1,5 @@
 /*
- * man_turn.c — the turning tests (docs/vehicles.md §4; [T] §4 for the tractor, [C] §3 and
+ * man_turn.c — the turning tests (docs/vehicles.md §5, §9; [T] §4 for the tractor, [C] §3 and
  * [L] for skid steering): the vehicle drives `turns` full circles and the relative position
  * of its reference point along the initial heading gives one radius per half turn (peak to
  * trough / 2, tm_turn_radii) and the circle's drift between turns; a least-squares circle
@@ -42,7 +42,7 @@ typedef struct turn_params {
 #define P(f) offsetof(turn_params, f)
 #define PT TM_PARAM_PER_TRIAL
 static const tm_param_def KEYS[] = {
-    {"speed", "m/s", 0.0, 60.0, "test procedure (docs/vehicles.md §4): 1.5 m/s", P(speed), 0, TM_PARAM_LO_OPEN | PT},
+    {"speed", "m/s", 0.0, 60.0, "test procedure (docs/vehicles.md §5): 1.5 m/s", P(speed), 0, TM_PARAM_LO_OPEN | PT},
     {"turns", "turns", 0.0, TM_MAX_HALF_TURNS / 2 - 1, "test procedure: 2 turns", P(turns), 0, TM_PARAM_LO_OPEN},
     {"start_x", "m", 0.0, 1e5, "automatic: the circle's reach", P(start_x), 0, 0},
     {"ramp_time", "s", 0.0, 60.0, "commands rise over this time, 0", P(ramp_time), 0, 0},

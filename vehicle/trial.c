@@ -1,6 +1,6 @@
 /*
  * trial.c — one trial: a seeded road, a ground model, a vehicle and a manoeuvre, integrated
- * with SUNDIALS CVODE, reduced to the manoeuvre's metrics (docs/vehicles.md §4, §5).
+ * with SUNDIALS CVODE, reduced to the manoeuvre's metrics (docs/vehicles.md §5, §9).
  *
  * The trial knows no model, ground or manoeuvre: each is an ops table found by name in its
  * registry (tm_vehicle_find, tm_ground_find, tm_maneuver_find) with its own parameter table.

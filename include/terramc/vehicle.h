@@ -8,11 +8,12 @@
  *    (the articulated half-track tractor of [T]; the loader, crawler and Ackermann models
  *    of issue #6 plug in the same way).
  * A trial (tm_trial_*) couples one road, one ground, one vehicle and one manoeuvre, is
- * integrated by CVODE in a per-worker solver workspace, and yields the metrics of SPEC §4.
+ * integrated by CVODE in a per-worker solver workspace, and yields the manoeuvre's metrics
+ * (docs/vehicles.md §5, §9).
  *
  * Units: SI throughout (m, s, kg, N, rad). Frames: the road's x (along the road, OpenCRG u)
  * and y (lateral, OpenCRG v, positive to the left), z up; headings counter-clockwise from +x.
- * Sources are named by the tags of ../shared/SPEC.md ([T], [C], [W], ...). docs/vehicles.md
+ * Sources are named by tags ([T], [C], [W], ...) listed in docs/vehicles.md §13; docs/vehicles.md
  * lists every equation and parameter.
  */
 #ifndef TERRAMC_VEHICLE_H
@@ -103,7 +104,7 @@ typedef struct tm_soil {
     double Au;       /**< unloading stiffness growth with z_max [Pa/m^2] ([C] eq. 4.3) */
 } tm_soil;
 
-/** Soil presets of SPEC §2 (Wong's tables, SI): "sandy_loam", "clayey_soil". */
+/** Soil presets of [W]'s tables (SI; docs/vehicles.md §2): "sandy_loam", "clayey_soil". */
 tm_status tm_soil_preset(const char *name, tm_soil *soil);
 
 /** Rigid-ground contact parameters (penalty contact, [T] Table 2 / [C] eq. 4.1 style). */
@@ -192,7 +193,7 @@ double tm_janosi_shear(const tm_soil *soil, double p, double j);
 
 /** Shape of a command's time profile (tm_command_level). */
 typedef enum tm_shape {
-    TM_SHAPE_STEP = 0,   /**< smooth cubic STEP (SPEC §3.3: the multibody STEP function) */
+    TM_SHAPE_STEP = 0,   /**< smooth cubic STEP ([C]'s drive input, the multibody STEP; docs/vehicles.md §9) */
     TM_SHAPE_LINEAR = 1  /**< linear ramps (ramp_steer) */
 } tm_shape;
 
@@ -616,7 +617,7 @@ void tm_speed_stats(const double *v, size_t n, double *max, double *min, double 
                     double *std);
 
 /**
- * Turning-test radii (SPEC §4): from the relative position q(t) (one coordinate of the
+ * Turning-test radii ([T] §4, docs/vehicles.md §5): from the relative position q(t) (one coordinate of the
  * reference point relative to the start), find alternating peaks and troughs (extrema
  * separated by at least min_sep samples); each peak-to-trough difference / 2 is one
  * half-turn radius; drifts are the changes between successive peaks and between
@@ -629,7 +630,7 @@ size_t tm_turn_radii(const double *q, size_t n, size_t min_sep, double *radius, 
 double tm_circle_fit(const double *x, const double *y, size_t n, double *cx, double *cy);
 
 /** ISO 2631-1 Wk-weighted RMS of vertical acceleration a[0..n-1] sampled at fs >= 250 Hz
- *  (SPEC §5: band limiting 0.4-100 Hz, a-v transition 12.5 Hz Q 0.63, upward step
+ *  (ISO 2631-1:1997 Annex A, docs/vehicles.md §5: band limiting 0.4-100 Hz, a-v transition 12.5 Hz Q 0.63, upward step
  *  2.37/3.35 Hz Q 0.91), by bilinear-transform biquads. */
 double tm_iso2631_awz(const double *a, size_t n, double fs);
 
