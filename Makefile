@@ -64,6 +64,7 @@ $(MPI_STAMP):
 	@touch $@
 $(filter $(BUILD)/obj/montecarlo/%,$(LIB_OBJ)): montecarlo/mc_internal.h $(MPI_STAMP)
 $(filter $(BUILD)/obj/vehicle/%,$(LIB_OBJ)): vehicle/vehicle_internal.h
+$(filter $(BUILD)/obj/output/%,$(LIB_OBJ)): $(wildcard output/*.h)
 # helper programs of the Monte Carlo tests (tests/mc_*.c), built before the tests
 MC_HELPERS := $(patsubst tests/%.c,$(BUILD)/tests/%,$(wildcard tests/mc_*.c))
 $(TESTS): | $(MC_HELPERS)
