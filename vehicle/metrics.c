@@ -46,36 +46,43 @@ void tm_speed_stats(const double *v, size_t n, double *max, double *min, double 
     *std = n > 1 ? sqrt(s2 / (double)(n - 1)) : NAN;
 }
 
-size_t tm_turn_radii(const double *q, size_t n, size_t min_sep, double *radius, size_t max,
-                     double *drift, size_t *n_drift)
+size_t tm_turn_extrema(const double *q, size_t n, size_t min_sep, size_t *idx, int *type,
+                       size_t cap)
 {
     /* local extrema: strict sign changes of the difference, at least min_sep apart */
-    size_t ext_i[4 * TM_MAX_HALF_TURNS + 4];
-    int ext_t[4 * TM_MAX_HALF_TURNS + 4]; /* +1 peak, -1 trough */
-    size_t ne = 0, cap = sizeof ext_i / sizeof *ext_i;
+    size_t ne = 0;
     for (size_t i = 1; i + 1 < n && ne < cap; i++) {
-        int type = 0;
+        int ty = 0;
         if (q[i] > q[i - 1] && q[i] >= q[i + 1])
-            type = 1;
+            ty = 1;
         else if (q[i] < q[i - 1] && q[i] <= q[i + 1])
-            type = -1;
-        if (!type)
+            ty = -1;
+        if (!ty)
             continue;
-        if (ne > 0 && ext_t[ne - 1] == type) {
+        if (ne > 0 && type[ne - 1] == ty) {
             /* same kind again (noise): keep the more extreme one */
-            if ((type == 1 && q[i] > q[ext_i[ne - 1]]) || (type == -1 && q[i] < q[ext_i[ne - 1]]))
-                ext_i[ne - 1] = i;
+            if ((ty == 1 && q[i] > q[idx[ne - 1]]) || (ty == -1 && q[i] < q[idx[ne - 1]]))
+                idx[ne - 1] = i;
             continue;
         }
-        if (ne > 0 && i - ext_i[ne - 1] < min_sep) {
+        if (ne > 0 && i - idx[ne - 1] < min_sep) {
             /* a wiggle: drop the previous extremum instead of alternating on noise */
             ne--;
             continue;
         }
-        ext_i[ne] = i;
-        ext_t[ne] = type;
+        idx[ne] = i;
+        type[ne] = ty;
         ne++;
     }
+    return ne;
+}
+
+size_t tm_turn_radii(const double *q, size_t n, size_t min_sep, double *radius, size_t max,
+                     double *drift, size_t *n_drift)
+{
+    size_t ext_i[4 * TM_MAX_HALF_TURNS + 4];
+    int ext_t[4 * TM_MAX_HALF_TURNS + 4]; /* +1 peak, -1 trough */
+    size_t ne = tm_turn_extrema(q, n, min_sep, ext_i, ext_t, sizeof ext_i / sizeof *ext_i);
     size_t nr = 0;
     for (size_t k = 0; k + 1 < ne && nr < max; k++)
         radius[nr++] = fabs(q[ext_i[k]] - q[ext_i[k + 1]]) / 2.0;

@@ -474,10 +474,21 @@ void tm_speed_stats(const double *v, size_t n, double *max, double *min, double 
                     double *std);
 
 /**
+ * The alternating peaks and troughs of a turning test's relative position q[0..n-1], the
+ * one rule tm_turn_radii and the relative-position figure use: local extrema (q[i] above
+ * q[i-1] and not below q[i+1], or the reverse); a second extremum of the same kind in a
+ * row replaces the first when it is more extreme; one of the other kind closer than
+ * min_sep samples to the previous extremum is a wiggle, not a half turn: both go. Writes indices into idx and kinds (+1 peak, -1 trough) into type, stops after cap
+ * extrema, and returns their number.
+ */
+size_t tm_turn_extrema(const double *q, size_t n, size_t min_sep, size_t *idx, int *type,
+                       size_t cap);
+
+/**
  * Turning-test radii (SPEC §4): from the relative position q(t) (one coordinate of the
- * reference point relative to the start), find alternating peaks and troughs (extrema
- * separated by at least min_sep samples); each peak-to-trough difference / 2 is one
- * half-turn radius; drifts are the changes between successive peaks and between
+ * reference point relative to the start), find alternating peaks and troughs
+ * (tm_turn_extrema, at most 4 TM_MAX_HALF_TURNS + 4); each peak-to-trough difference / 2
+ * is one half-turn radius; drifts are the changes between successive peaks and between
  * successive troughs. Returns the number of radii (<= max).
  */
 size_t tm_turn_radii(const double *q, size_t n, size_t min_sep, double *radius, size_t max,
