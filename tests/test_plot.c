@@ -10,7 +10,8 @@
 #include <dirent.h>
 
 #include "terramc/output.h"
-#include "../output/trialfig.c" /* its static helpers (extrema, readers) are tested */
+#include "../output/figdir.c"   /* its static helpers (readers) are tested */
+#include "../output/trialfig.c" /* and extrema */
 
 static char dir[256];
 static char bin[512];
@@ -110,13 +111,13 @@ static void test_turn_radii_match(void **state)
     snprintf(a, sizeof a, "%s/t2/trajectory.csv", dir);
     traj tr;
     tm_error e;
-    assert_int_equal(traj_read(a, &tr, &e), TM_OK);
+    assert_int_equal(fd_traj_read(a, &tr, &e), TM_OK);
     snprintf(a, sizeof a, "%s/t2/metrics.json", dir);
-    cJSON *j = json_read(a, &e);
+    cJSON *j = fd_json_read(a, &e);
     assert_non_null(j);
     const cJSON *met = cJSON_GetObjectItemCaseSensitive(j, "metrics");
     const cJSON *ra = cJSON_GetObjectItemCaseSensitive(met, "radius_m");
-    double R = json_num(met, "radius_mean_m"), v = json_num(met, "speed_mean_mps");
+    double R = fd_json_num(met, "radius_mean_m"), v = fd_json_num(met, "speed_mean_mps");
     double *q = malloc(tr.n * sizeof *q);
     for (size_t i = 0; i < tr.n; i++)
         q[i] = tr.x[i] - tr.x[0];
@@ -131,7 +132,7 @@ static void test_turn_radii_match(void **state)
                             cJSON_GetArrayItem(ra, (int)k)->valuedouble, 1e-3); /* CSV rounding, sampling */
     free(q);
     cJSON_Delete(j);
-    traj_free(&tr);
+    fd_traj_free(&tr);
 }
 
 static void test_study(void **state)

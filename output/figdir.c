@@ -1,0 +1,301 @@
+/*
+ * figdir.c — the result directories the figures are drawn from (terramc/output.h): what a
+ * directory holds (tm_figures_detect) and drawing all of it (tm_figures_dir), the readers
+ * of trajectory.csv, trials.csv (CSV tables of numbers) and metrics.json / summary.json,
+ * and the helpers the trial figures (trialfig.c) and study figures (studyfig.c) share.
+ */
+#include "figdir_internal.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+int fd_file_exists(const char *dir, const char *name)
+{
+    char p[4096];
+    struct stat s;
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    return stat(p, &s) == 0 && S_ISREG(s.st_mode);
+}
+
+tm_figures_kind tm_figures_detect(const char *dir)
+{
+    if (fd_file_exists(dir, "summary.json") && fd_file_exists(dir, "trials.csv"))
+        return TM_FIGURES_STUDY;
+    if (fd_file_exists(dir, "metrics.json") && fd_file_exists(dir, "trajectory.csv"))
+        return TM_FIGURES_TRIAL;
+    return TM_FIGURES_NONE;
+}
+
+tm_status tm_figures_dir(const char *dir, int width, int height, int *written, tm_error *err)
+{
+    switch (tm_figures_detect(dir)) {
+    case TM_FIGURES_STUDY:
+        return tm_figures_study(dir, width, height, written, err);
+    case TM_FIGURES_TRIAL:
+        return tm_figures_trial(dir, width, height, written, err);
+    default:
+        return tm_error_set(err, TM_EINVAL, "'%s' holds no results: a trial directory has metrics.json "
+                                            "and trajectory.csv, a study directory summary.json and trials.csv", dir);
+    }
+}
+
+void fd_table_free(table *t)
+{
+    for (size_t c = 0; c < t->ncol; c++)
+        free(t->name[c]);
+    free(t->name);
+    if (t->status)
+        for (size_t r = 0; r < t->nrow; r++)
+            free(t->status[r]);
+    free(t->status);
+    free(t->v);
+    memset(t, 0, sizeof *t);
+}
+
+static char *dupn(const char *s, size_t n)
+{
+    char *d = malloc(n + 1);
+    if (d) {
+        memcpy(d, s, n);
+        d[n] = '\0';
+    }
+    return d;
+}
+
+tm_status fd_table_read(const char *path, table *t, tm_error *err)
+{
+    memset(t, 0, sizeof *t);
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return tm_error_set(err, TM_EIO, "cannot read '%s'", path);
+    char *line = NULL;
+    size_t cap = 0, rcap = 0;
+    ssize_t len;
+    tm_status st = TM_OK;
+    int status_col = -1;
+    if ((len = getline(&line, &cap, f)) <= 0) {
+        st = tm_error_set(err, TM_EFORMAT, "'%s' is empty (no CSV header)", path);
+        goto out;
+    }
+    for (char *p = line;;) {
+        size_t n = strcspn(p, ",\r\n");
+        char **nn = realloc(t->name, (t->ncol + 1) * sizeof *nn);
+        if (!nn || !(nn[t->ncol] = dupn(p, n))) {
+            if (nn)
+                t->name = nn;
+            st = tm_error_set(err, TM_ENOMEM, "out of memory reading '%s'", path);
+            goto out;
+        }
+        t->name = nn;
+        if (!strcmp(nn[t->ncol], "status"))
+            status_col = (int)t->ncol;
+        t->ncol++;
+        if (p[n] != ',')
+            break;
+        p += n + 1;
+    }
+    while ((len = getline(&line, &cap, f)) > 0) {
+        if (line[0] == '\n' || line[0] == '\r')
+            continue;
+        if (t->nrow == rcap) {
+            rcap = rcap ? 2 * rcap : 256;
+            double *nv = realloc(t->v, rcap * t->ncol * sizeof *nv);
+            char **ns = status_col >= 0 ? realloc(t->status, rcap * sizeof *ns) : NULL;
+            if (nv)
+                t->v = nv;
+            if (ns)
+                t->status = ns;
+            if (!nv || (status_col >= 0 && !ns)) {
+                st = tm_error_set(err, TM_ENOMEM, "out of memory reading '%s'", path);
+                goto out;
+            }
+        }
+        double *row = t->v + t->nrow * t->ncol;
+        if (t->status)
+            t->status[t->nrow] = NULL;
+        char *p = line;
+        for (size_t c = 0; c < t->ncol; c++) {
+            size_t n = strcspn(p, ",\r\n");
+            char *end;
+            row[c] = n ? strtod(p, &end) : NAN;
+            if (n && end != p + n)
+                row[c] = NAN;
+            if ((int)c == status_col)
+                t->status[t->nrow] = dupn(p, n);
+            p += n;
+            if (*p == ',')
+                p++;
+        }
+        t->nrow++;
+    }
+out:
+    free(line);
+    fclose(f);
+    if (st != TM_OK)
+        fd_table_free(t);
+    return st;
+}
+
+int fd_table_col(const table *t, const char *name)
+{
+    for (size_t c = 0; c < t->ncol; c++)
+        if (!strcmp(t->name[c], name))
+            return (int)c;
+    return -1;
+}
+
+/* Column c of a table as a new array. */
+double *fd_column(const table *t, int c)
+{
+    double *a = malloc((t->nrow ? t->nrow : 1) * sizeof *a);
+    if (a)
+        for (size_t r = 0; r < t->nrow; r++)
+            a[r] = cell(t, r, c);
+    return a;
+}
+
+cJSON *fd_json_read(const char *path, tm_error *err)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        tm_error_set(err, TM_EIO, "cannot read '%s'", path);
+        return NULL;
+    }
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *s = n >= 0 ? malloc((size_t)n + 1) : NULL;
+    if (!s || fread(s, 1, (size_t)n, f) != (size_t)n) {
+        free(s);
+        fclose(f);
+        tm_error_set(err, TM_EIO, "cannot read '%s'", path);
+        return NULL;
+    }
+    fclose(f);
+    s[n] = '\0';
+    cJSON *j = cJSON_Parse(s);
+    free(s);
+    if (!j)
+        tm_error_set(err, TM_EFORMAT, "'%s' is not valid JSON", path);
+    return j;
+}
+
+double fd_json_num(const cJSON *o, const char *key)
+{
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
+    return cJSON_IsNumber(v) ? v->valuedouble : NAN;
+}
+
+void fd_traj_free(traj *tr)
+{
+    free(tr->t);
+    free(tr->x);
+    free(tr->y);
+    free(tr->fx);
+    free(tr->fy);
+    free(tr->h);
+    memset(tr, 0, sizeof *tr);
+}
+
+tm_status fd_traj_read(const char *path, traj *tr, tm_error *err)
+{
+    memset(tr, 0, sizeof *tr);
+    table t;
+    tm_status st = fd_table_read(path, &t, err);
+    if (st != TM_OK)
+        return st;
+    int ct = fd_table_col(&t, "t_s"), cx = fd_table_col(&t, "x_m"), cy = fd_table_col(&t, "y_m");
+    int cfx = fd_table_col(&t, "front_x_m"), cfy = fd_table_col(&t, "front_y_m");
+    if (ct < 0 || cx < 0 || cy < 0 || t.nrow < 2) {
+        fd_table_free(&t);
+        return tm_error_set(err, TM_EFORMAT, "'%s' is not a trajectory: it needs columns t_s, x_m, y_m "
+                                             "and at least 2 rows", path);
+    }
+    tr->n = t.nrow;
+    tr->t = fd_column(&t, ct);
+    tr->x = fd_column(&t, cx);
+    tr->y = fd_column(&t, cy);
+    tr->fx = fd_column(&t, cfx);
+    tr->fy = fd_column(&t, cfy);
+    int ch = fd_table_col(&t, "heading_rad");
+    tr->h = ch >= 0 ? fd_column(&t, ch) : NULL;
+    fd_table_free(&t);
+    if (!tr->t || !tr->x || !tr->y || !tr->fx || !tr->fy) {
+        fd_traj_free(tr);
+        return tm_error_set(err, TM_ENOMEM, "out of memory reading '%s'", path);
+    }
+    return TM_OK;
+}
+
+tm_status fd_save(tm_fig *fig, const char *dir, const char *name, int *written, tm_error *err)
+{
+    char p[4096];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    tm_status st = tm_fig_write_png(fig, p, err);
+    if (st == TM_OK && written)
+        (*written)++;
+    return st;
+}
+
+void fd_minmax(const double *a, size_t n, double *lo, double *hi)
+{
+    for (size_t i = 0; i < n; i++)
+        if (isfinite(a[i])) {
+            *lo = fmin(*lo, a[i]);
+            *hi = fmax(*hi, a[i]);
+        }
+}
+
+/* Linear interpolation of y(x) at xq over increasing x[0..n-1] (NAN outside). */
+double fd_interp(const double *x, const double *y, size_t n, double xq)
+{
+    if (n == 0 || !(xq >= x[0]) || !(xq <= x[n - 1]))
+        return NAN;
+    size_t lo = 0, hi = n - 1;
+    while (hi - lo > 1) {
+        size_t mid = (lo + hi) / 2;
+        if (x[mid] <= xq)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    double d = x[hi] - x[lo];
+    return d > 0 ? y[lo] + (y[hi] - y[lo]) * (xq - x[lo]) / d : y[lo];
+}
+
+/* Equal-scale top view: x and y ranges padded so that the whole path shows. */
+tm_status fd_top_axes(tm_fig *fig, double xlo, double xhi, double ylo, double yhi,
+                      const char *ytitle, tm_error *err)
+{
+    tm_status st;
+    double px = 0.03 * (xhi - xlo), py = fmax(0.08 * (yhi - ylo), 0.005);
+    if (!(px > 0))
+        px = 0.5;
+    if ((st = tm_fig_axis(fig, TM_AXIS_X, TM_SCALE_LINEAR, xlo - px, xhi + px, "x [m]", 1.0, err)) != TM_OK)
+        return st;
+    if ((st = tm_fig_axis(fig, TM_AXIS_Y, TM_SCALE_LINEAR, ylo - py, yhi + py, ytitle ? ytitle : "y [m]", 1.0, err)) != TM_OK)
+        return st;
+    return tm_fig_aspect(fig, 1.0, 1000.0, "lateral scale stretched \\times%g", err);
+}
+
+const char *fd_maneuver_title(const char *m)
+{
+    if (!strcmp(m, "straight"))
+        return "straight-line test";
+    if (!strcmp(m, "turn_front"))
+        return "turning test, front-wheel steering";
+    if (!strcmp(m, "turn_articulated"))
+        return "turning test, articulated steering";
+    if (!strcmp(m, "unilateral"))
+        return "unilateral steering (inner side braked)";
+    if (!strcmp(m, "pivot"))
+        return "pivot steering (sides counter-rotating)";
+    if (!strcmp(m, "differential"))
+        return "differential steering";
+    if (!strcmp(m, "ramp_steer"))
+        return "ramp steer";
+    return m;
+}

@@ -1,0 +1,325 @@
+/*
+ * studyfig.c — figures of a study directory (summary.json + trials.csv; declared in
+ * include/terramc/output.h; readers and shared helpers in figdir.c):
+ *   trajectories.png       straight: every saved trajectory_<i>.csv resampled on a common x,
+ *                          thin translucent lines, bold mean, +-2 sigma band (tm_fig_trials);
+ *                          turning: the saved paths (and their mean, resampled on a common
+ *                          time) as lines; multi-manoeuvre studies: trajectories_<m>.png.
+ *   <metric>_hist.png      histograms of the key metric columns of trials.csv (ok rows).
+ */
+#include "figdir_internal.h"
+#include "terramc/vehicle.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* The study columns drawn as histograms when present (a missing column is skipped). */
+static const char *const HIST_COLS[] = {
+    "deviation_front_pct", "offset_front_m", "radius_mean_m", "slip_outer", "torque_outer_Nm",
+    "pressure_outer_Pa", "steering_moment_Nm", "pivot_time_360_s", "lat_acc_max_mps2",
+    "rack_force_max_N", "sw_torque_max_Nm"};
+
+/* Saved trajectories of one manoeuvre: prefix "trajectory_" or "trajectory_turn_front_". */
+static tm_status study_trajectories(const char *dir, const char *prefix, traj *trs, size_t *ids,
+                                    size_t cap, size_t *ntr, tm_error *err)
+{
+    *ntr = 0;
+    for (size_t i = 0; i < 1000 && *ntr < cap; i++) {
+        char name[256], p[4096];
+        snprintf(name, sizeof name, "%s%zu.csv", prefix, i);
+        if (!fd_file_exists(dir, name))
+            continue;
+        snprintf(p, sizeof p, "%s/%s", dir, name);
+        tm_status st = fd_traj_read(p, &trs[*ntr], err);
+        if (st != TM_OK)
+            return st;
+        ids[*ntr] = i;
+        (*ntr)++;
+    }
+    return TM_OK;
+}
+
+static tm_status study_top_view(const char *dir, traj *trs, size_t ntr, int straight, double line,
+                                const char *name, const char *subtitle, int w, int h, int *written,
+                                tm_error *err)
+{
+    enum { NP = 400 };
+    tm_fig *fig = NULL;
+    tm_status st = TM_OK;
+    double *gx = malloc(NP * sizeof *gx), *gy = malloc(ntr * NP * sizeof *gy);
+    double *gx2 = malloc(ntr * NP * sizeof *gx2);
+    if (!gx || !gy || !gx2) {
+        st = tm_error_set(err, TM_ENOMEM, "out of memory for %zu trajectories", ntr);
+        goto out;
+    }
+    TRY(tm_fig_create(w, h, &fig, err));
+    char title[128];
+    snprintf(title, sizeof title, "Trajectories of %zu trials (top view)", ntr);
+    TRY(tm_fig_title(fig, title, subtitle, err));
+    double xlo = INFINITY, xhi = -INFINITY, ylo = INFINITY, yhi = -INFINITY;
+    for (size_t k = 0; k < ntr; k++) {
+        fd_minmax(trs[k].x, trs[k].n, &xlo, &xhi);
+        fd_minmax(trs[k].y, trs[k].n, &ylo, &yhi);
+    }
+    if (straight) {
+        /* a common x over the part every trial covers; y(x) interpolated (x increases) */
+        double a = -INFINITY, b = INFINITY;
+        for (size_t k = 0; k < ntr; k++) {
+            a = fmax(a, trs[k].x[0]);
+            b = fmin(b, trs[k].x[trs[k].n - 1]);
+        }
+        if (!(b > a)) {
+            st = tm_error_set(err, TM_EFORMAT, "the saved trajectories in '%s' share no x range", dir);
+            goto out;
+        }
+        for (size_t i = 0; i < NP; i++)
+            gx[i] = a + (b - a) * (double)i / (NP - 1);
+        for (size_t k = 0; k < ntr; k++)
+            for (size_t i = 0; i < NP; i++)
+                gy[k * NP + i] = fd_interp(trs[k].x, trs[k].y, trs[k].n, gx[i]);
+        /* the band of +-2 sigma may reach beyond the lines */
+        for (size_t i = 0; i < NP && ntr > 1; i++) {
+            double m = 0, s2 = 0;
+            for (size_t k = 0; k < ntr; k++)
+                m += gy[k * NP + i];
+            m /= (double)ntr;
+            for (size_t k = 0; k < ntr; k++)
+                s2 += (gy[k * NP + i] - m) * (gy[k * NP + i] - m);
+            double sd = sqrt(s2 / (double)(ntr - 1));
+            ylo = fmin(ylo, m - 2 * sd);
+            yhi = fmax(yhi, m + 2 * sd);
+        }
+        if (isfinite(line)) {
+            ylo = fmin(ylo, line);
+            yhi = fmax(yhi, line);
+        }
+        TRY(fd_top_axes(fig, xlo, xhi, ylo, yhi, "y from the marked line [m]", err));
+        char lab[96];
+        snprintf(lab, sizeof lab, "marked line (through each start)");
+        tm_trials_fig d = {0};
+        d.x = gx;
+        d.y = gy;
+        d.n = NP;
+        d.trials = ntr;
+        d.sigmas = 2.0;
+        d.reference = line;
+        d.reference_label = isfinite(line) ? lab : NULL;
+        d.end_markers = 1;
+        TRY(tm_fig_trials(fig, &d, err));
+    } else {
+        /* turning: each saved path, and the mean path over a common time */
+        xhi += 0.6 * (xhi - xlo); /* room for the legend right of the circles */
+        tm_fig_legend(fig, TM_LEGEND_UPPER_RIGHT);
+        TRY(fd_top_axes(fig, xlo, xhi, ylo, yhi, NULL, err));
+        double t1 = INFINITY;
+        for (size_t k = 0; k < ntr; k++)
+            t1 = fmin(t1, trs[k].t[trs[k].n - 1]);
+        double t0 = trs[0].t[0];
+        for (size_t i = 0; i < NP; i++)
+            gx[i] = t0 + (t1 - t0) * (double)i / (NP - 1);
+        double alpha = fmax(0.6 / sqrt((double)ntr), 0.15);
+        for (size_t k = 0; k < ntr; k++) {
+            tm_style s = tm_style_line(tm_palette(0), 1.0);
+            s.alpha = alpha;
+            char lab[64];
+            snprintf(lab, sizeof lab, "trials (%zu)", ntr);
+            TRY(tm_fig_line(fig, trs[k].x, trs[k].y, trs[k].n, &s, k == 0 ? lab : NULL, err));
+            for (size_t i = 0; i < NP; i++) {
+                gy[k * NP + i] = fd_interp(trs[k].t, trs[k].x, trs[k].n, gx[i]);
+                gx2[k * NP + i] = fd_interp(trs[k].t, trs[k].y, trs[k].n, gx[i]);
+            }
+        }
+        double mx[NP], my[NP];
+        for (size_t i = 0; i < NP; i++) {
+            mx[i] = my[i] = 0;
+            for (size_t k = 0; k < ntr; k++) {
+                mx[i] += gy[k * NP + i] / (double)ntr;
+                my[i] += gx2[k * NP + i] / (double)ntr;
+            }
+        }
+        tm_style ms = tm_style_line(tm_palette(0), 3.0);
+        TRY(tm_fig_line(fig, mx, my, NP, &ms, "mean path (common time)", err));
+        tm_style m = tm_style_line((tm_rgb){0, 0, 0}, 0.0);
+        m.marker = TM_MARKER_CIRCLE;
+        m.marker_size = 14;
+        TRY(tm_fig_markers(fig, trs[0].x, trs[0].y, 1, &m, "start", err));
+    }
+    TRY(fd_save(fig, dir, name, written, err));
+out:
+    tm_fig_free(fig);
+    free(gx);
+    free(gy);
+    free(gx2);
+    return st;
+}
+
+/* Histogram of column `col` of trials.csv (ok rows). Skipped (TM_OK) with < 2 values. */
+static tm_status study_hist(const char *dir, const table *t, const char *col, const char *subtitle,
+                            int w, int h, int *written, tm_error *err)
+{
+    int c = fd_table_col(t, col);
+    if (c < 0)
+        return TM_OK;
+    double *v = malloc((t->nrow ? t->nrow : 1) * sizeof *v);
+    if (!v)
+        return tm_error_set(err, TM_ENOMEM, "out of memory");
+    size_t n = 0;
+    for (size_t r = 0; r < t->nrow; r++) {
+        double x = cell(t, r, c);
+        if (isfinite(x) && (!t->status || (t->status[r] && !strcmp(t->status[r], "ok"))))
+            v[n++] = x;
+    }
+    tm_fig *fig = NULL;
+    tm_status st = TM_OK;
+    if (n < 2)
+        goto out;
+    const char *base = strrchr(col, '.') ? strrchr(col, '.') + 1 : col;
+    int dev = !strcmp(base, "deviation_front_pct") || !strcmp(base, "deviation_rear_pct");
+    int off = !strncmp(base, "offset_", 7);
+    tm_hist_fig d = {0};
+    d.values = v;
+    d.n = n;
+    char xt[160], title[200];
+    if (dev) {
+        snprintf(xt, sizeof xt, "%s: deviation [%%]", col);
+        d.unit = "%";
+        d.limit = 6.0;
+        d.limit_label = "\\pm limit (GB/T 15370.4)";
+    } else if (off) {
+        snprintf(xt, sizeof xt, "%s: lateral offset at the end [mm]", col);
+        d.factor = 1000.0;
+        d.unit = "mm";
+    } else {
+        snprintf(xt, sizeof xt, "%s: mean half-turn radius [m]", col);
+        d.unit = "m";
+    }
+    d.x_title = xt;
+    snprintf(title, sizeof title, "Distribution of %s over %zu trials", col, n);
+    d.title = title;
+    d.subtitle = subtitle;
+    TRY(tm_fig_create(w, h, &fig, err));
+    TRY(tm_fig_histogram(fig, &d, err));
+    if (dev) {
+        tm_style ls = tm_style_line((tm_rgb){200, 30, 30}, 2.5); /* as tm_fig_histogram's limit */
+        ls.dash = TM_DASH_DOTTED;
+        TRY(tm_fig_refline(fig, TM_AXIS_X, -6.0, &ls, NULL, 1, err));
+        double lo = -6.0, hi = 6.0;
+        fd_minmax(v, n, &lo, &hi);
+        double pad = 0.06 * (hi - lo);
+        TRY(tm_fig_axis(fig, TM_AXIS_X, TM_SCALE_LINEAR, lo - pad, hi + pad, xt, 1.0, err));
+    }
+    char name[256];
+    snprintf(name, sizeof name, "%s_hist.png", col);
+    TRY(fd_save(fig, dir, name, written, err));
+out:
+    tm_fig_free(fig);
+    free(v);
+    return st;
+}
+
+/* Each trial of a straight study has its own marked line through its start (y = the start y
+ * with its lateral offset): y_line = front y at the end - offset_front_m of its row in
+ * trials.csv (the start y of A when the row is missing). Shift y, front y to that line. */
+static void to_marked_line(const table *t, const char *offcol, traj *trs, const size_t *ids, size_t ntr)
+{
+    int ct = fd_table_col(t, "trial"), co = fd_table_col(t, offcol);
+    for (size_t k = 0; k < ntr; k++) {
+        traj *tr = &trs[k];
+        double line = NAN;
+        for (size_t r = 0; r < t->nrow; r++)
+            if (cell(t, r, ct) == (double)ids[k])
+                line = tr->fy[tr->n - 1] - cell(t, r, co);
+        if (!isfinite(line))
+            line = tr->y[0];
+        for (size_t i = 0; i < tr->n; i++) {
+            tr->y[i] -= line;
+            tr->fy[i] -= line;
+        }
+    }
+}
+
+tm_status tm_figures_study(const char *dir, int width, int height, int *written, tm_error *err)
+{
+    char p[4096];
+    table t;
+    snprintf(p, sizeof p, "%s/trials.csv", dir);
+    tm_status st = fd_table_read(p, &t, err);
+    if (st != TM_OK)
+        return st;
+    snprintf(p, sizeof p, "%s/summary.json", dir);
+    cJSON *sj = fd_json_read(p, err);
+    if (!sj) {
+        fd_table_free(&t);
+        return err->status;
+    }
+    char sub[256];
+    snprintf(sub, sizeof sub, "study seed %.0f, %.0f trials (%.0f ok)", fd_json_num(sj, "seed"),
+             fd_json_num(sj, "trials"), fd_json_num(sj, "ok"));
+    enum { MAXTR = 1000 };
+    traj *trs = calloc(MAXTR, sizeof *trs);
+    size_t *ids = calloc(MAXTR, sizeof *ids);
+    size_t ntr = 0;
+    if (!trs || !ids) {
+        st = tm_error_set(err, TM_ENOMEM, "out of memory");
+        goto out;
+    }
+    int multi = 0;
+    for (int m = 0; m < TM_MANEUVER_COUNT; m++) {
+        char col[96];
+        snprintf(col, sizeof col, "%s.radius_mean_m", tm_maneuver_name((tm_maneuver_type)m));
+        if (fd_table_col(&t, col) >= 0) {
+            multi = 1;
+            break;
+        }
+        snprintf(col, sizeof col, "%s.offset_front_m", tm_maneuver_name((tm_maneuver_type)m));
+        if (fd_table_col(&t, col) >= 0) {
+            multi = 1;
+            break;
+        }
+    }
+    if (!multi) {
+        int straight = fd_table_col(&t, "deviation_front_pct") >= 0;
+        TRY(study_trajectories(dir, "trajectory_", trs, ids, MAXTR, &ntr, err));
+        if (ntr > 0) {
+            if (straight)
+                to_marked_line(&t, "offset_front_m", trs, ids, ntr);
+            TRY(study_top_view(dir, trs, ntr, straight, straight ? 0.0 : NAN, "trajectories.png", sub,
+                               width, height, written, err));
+        }
+        for (size_t k = 0; k < sizeof HIST_COLS / sizeof HIST_COLS[0]; k++)
+            TRY(study_hist(dir, &t, HIST_COLS[k], sub, width, height, written, err));
+    } else {
+        for (int m = 0; m < TM_MANEUVER_COUNT; m++) {
+            char prefix[64], name[96], col[96];
+            for (size_t k = 0; k < ntr; k++)
+                fd_traj_free(&trs[k]);
+            snprintf(prefix, sizeof prefix, "trajectory_%s_", tm_maneuver_name((tm_maneuver_type)m));
+            TRY(study_trajectories(dir, prefix, trs, ids, MAXTR, &ntr, err));
+            if (m == 0)
+                to_marked_line(&t, "straight.offset_front_m", trs, ids, ntr);
+            if (ntr > 0) {
+                int straight = m == 0;
+                snprintf(name, sizeof name, "trajectories_%s.png", tm_maneuver_name((tm_maneuver_type)m));
+                char s2[320];
+                snprintf(s2, sizeof s2, "%s; %s", fd_maneuver_title(tm_maneuver_name((tm_maneuver_type)m)), sub);
+                TRY(study_top_view(dir, trs, ntr, straight, straight ? 0.0 : NAN, name, s2,
+                                   width, height, written, err));
+            }
+            for (size_t k = 0; k < sizeof HIST_COLS / sizeof HIST_COLS[0]; k++) {
+                snprintf(col, sizeof col, "%s.%s", tm_maneuver_name((tm_maneuver_type)m), HIST_COLS[k]);
+                TRY(study_hist(dir, &t, col, sub, width, height, written, err));
+            }
+        }
+    }
+out:
+    if (trs)
+        for (size_t k = 0; k < MAXTR; k++)
+            fd_traj_free(&trs[k]);
+    free(trs);
+    free(ids);
+    cJSON_Delete(sj);
+    fd_table_free(&t);
+    return st;
+}
