@@ -6,8 +6,9 @@
  *                          and front axle centre, the reference line y = line; start (circle)
  *                          and end (square) markers.
  *   relative_position.png  turning tests: x - x0 and y - y0 of the reference point against t,
- *                          the peaks and troughs of x - x0 (the extrema rule of tm_turn_radii,
- *                          with its min_sep from the trial's radius and speed) and each
+ *                          the peaks and troughs of x - x0 (tm_figures_turn_extrema: the
+ *                          rule of tm_turn_radii, tm_turn_extrema, with its min_sep from the
+ *                          trial's radius and speed) and each
  *                          half-turn radius (peak - trough) / 2 written beside its half turn.
  *   sw_torque.png, ...     the vehicle-specific trajectory columns against t.
  *   heightmap.png, psd.png the trial's road (tm_figures_road).
@@ -79,32 +80,24 @@ out:
     return st;
 }
 
-/* Extrema of q as tm_turn_radii finds them (alternating peaks/troughs at least min_sep
- * samples apart); indices into idx, types (+1 peak, -1 trough) into type. */
-static size_t extrema(const double *q, size_t n, size_t min_sep, size_t *idx, int *type, size_t cap)
+size_t tm_figures_turn_extrema(const double *t, const double *q, const double *heading, size_t n,
+                               double radius, double speed, size_t *idx, int *type, size_t cap)
 {
-    size_t ne = 0;
-    for (size_t i = 1; i + 1 < n && ne < cap; i++) {
-        int ty = 0;
-        if (q[i] > q[i - 1] && q[i] >= q[i + 1])
-            ty = 1;
-        else if (q[i] < q[i - 1] && q[i] <= q[i + 1])
-            ty = -1;
-        if (!ty)
-            continue;
-        if (ne > 0 && type[ne - 1] == ty) {
-            if ((ty == 1 && q[i] > q[idx[ne - 1]]) || (ty == -1 && q[i] < q[idx[ne - 1]]))
-                idx[ne - 1] = i;
-            continue;
-        }
-        if (ne > 0 && i - idx[ne - 1] < min_sep) {
-            ne--;
-            continue;
-        }
-        idx[ne] = i;
-        type[ne] = ty;
-        ne++;
-    }
+    if (n < 2)
+        return 0;
+    /* min_sep as vehicle/trial.c: half a quarter turn */
+    double dt = (t[n - 1] - t[0]) / (double)(n - 1);
+    size_t min_sep = n / 20;
+    if (radius > 0 && speed > 0 && dt > 0)
+        min_sep = (size_t)(0.5 * (0.5 * M_PI * radius / speed) / dt);
+    /* as vehicle/trial.c: extrema from the first eighth of a turn on (a vehicle starting at
+     * rest creeps before its drive input, which is no half-turn extremum) */
+    size_t i0 = 0;
+    while (heading && i0 + 2 < n && fabs(heading[i0] - heading[0]) < 0.25 * M_PI)
+        i0++;
+    size_t ne = tm_turn_extrema(q + i0, n - i0, min_sep, idx, type, cap);
+    for (size_t k = 0; k < ne; k++)
+        idx[k] += i0;
     return ne;
 }
 
@@ -124,22 +117,10 @@ static tm_status trial_relative(const char *dir, const traj *tr, double radius, 
         qx[i] = tr->x[i] - tr->x[0];
         qy[i] = tr->y[i] - tr->y[0];
     }
-    /* min_sep as vehicle/trial.c: half a quarter turn */
-    double dt = (tr->t[n - 1] - tr->t[0]) / (double)(n - 1);
-    size_t min_sep = n / 20;
-    if (radius > 0 && speed > 0 && dt > 0)
-        min_sep = (size_t)(0.5 * (0.5 * M_PI * radius / speed) / dt);
     enum { CAP = 4 * TM_MAX_HALF_TURNS + 4 };
     size_t idx[CAP];
     int type[CAP];
-    /* as vehicle/trial.c: extrema from the first eighth of a turn on (a vehicle starting at
-     * rest creeps before its drive input, which is no half-turn extremum) */
-    size_t i0 = 0;
-    while (tr->h && i0 + 2 < n && fabs(tr->h[i0] - tr->h[0]) < 0.25 * M_PI)
-        i0++;
-    size_t ne = extrema(qx + i0, n - i0, min_sep, idx, type, CAP);
-    for (size_t k = 0; k < ne; k++)
-        idx[k] += i0;
+    size_t ne = tm_figures_turn_extrema(tr->t, qx, tr->h, n, radius, speed, idx, type, CAP);
     TRY(tm_fig_create(w, h, &fig, err));
     TRY(tm_fig_title(fig, "Relative position of the reference point", subtitle, err));
     double ylo = INFINITY, yhi = -INFINITY;

@@ -2,16 +2,19 @@
  * test_plot.c — the figures of trial and study directories (issue #5 items 5-7):
  * `terramc trial` / `terramc run` draw them by default and not with --no-figures,
  * `terramc plot DIR` redraws them (exit 2 and no file for a directory without results),
- * every PNG decodes to the expected size, and a synthetic straight trajectory is drawn on
- * the pixel row its y maps to.
+ * every PNG decodes to the expected size, the half-turn radii of relative_position.png
+ * (tm_figures_turn_extrema, from the files) are those of metrics.json, tm_turn_extrema is
+ * tm_turn_radii's rule, and a synthetic straight trajectory is drawn on the pixel row its
+ * y maps to. Public functions only (the files are read here with cJSON and strtod).
  */
 #include "testutil.h"
 
 #include <dirent.h>
 
+#include <cjson/cJSON.h>
+
 #include "terramc/output.h"
-#include "../output/figdir.c"   /* its static helpers (readers) are tested */
-#include "../output/trialfig.c" /* and extrema */
+#include "terramc/vehicle.h"
 
 static char dir[256];
 static char bin[512];
@@ -100,6 +103,38 @@ static void test_trial_turn(void **state)
     assert_png("t", "relative_position.png", TM_FIG_WIDTH, TM_FIG_HEIGHT);
 }
 
+/* Column `name` of a CSV text (a header line, then rows of numbers) as a new array of *n. */
+static double *csv_column(const char *csv, const char *name, size_t *n)
+{
+    char head[4096];
+    snprintf(head, sizeof head, "%.*s", (int)strcspn(csv, "\r\n"), csv);
+    int col = -1, c = 0;
+    for (char *tok = strtok(head, ","); tok; tok = strtok(NULL, ","), c++)
+        if (!strcmp(tok, name))
+            col = c;
+    if (col < 0)
+        fail_msg("no column %s", name);
+    double *v = NULL;
+    *n = 0;
+    for (const char *row = strchr(csv, '\n'); row && row[1]; row = strchr(row + 1, '\n')) {
+        const char *cell = row + 1;
+        for (int k = 0; k < col && cell; k++)
+            cell = strchr(cell, ',') ? strchr(cell, ',') + 1 : NULL;
+        assert_non_null(cell);
+        v = realloc(v, (*n + 1) * sizeof *v);
+        assert_non_null(v);
+        v[(*n)++] = strtod(cell, NULL);
+    }
+    return v;
+}
+
+static double json_number(const cJSON *o, const char *key)
+{
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
+    assert_true(cJSON_IsNumber(v));
+    return v->valuedouble;
+}
+
 /* The radii written on relative_position.png come from the same extrema as metrics.json
  * (within 1 mm: the metrics use the unrounded internal samples). */
 static void test_turn_radii_match(void **state)
@@ -109,30 +144,65 @@ static void test_turn_radii_match(void **state)
     snprintf(a, sizeof a, "trial examples/tractor_turn_front.ini --out '%s/t2' --quiet --no-figures", dir);
     assert_int_equal(run(a), 0);
     snprintf(a, sizeof a, "%s/t2/trajectory.csv", dir);
-    traj tr;
-    tm_error e;
-    assert_int_equal(fd_traj_read(a, &tr, &e), TM_OK);
+    char *csv = tu_slurp(a);
+    assert_non_null(csv);
+    size_t n, nx, nh;
+    double *t = csv_column(csv, "t_s", &n), *x = csv_column(csv, "x_m", &nx);
+    double *h = csv_column(csv, "heading_rad", &nh);
+    free(csv);
+    assert_true(n >= 2 && nx == n && nh == n);
     snprintf(a, sizeof a, "%s/t2/metrics.json", dir);
-    cJSON *j = fd_json_read(a, &e);
+    char *js = tu_slurp(a);
+    assert_non_null(js);
+    cJSON *j = cJSON_Parse(js);
+    free(js);
     assert_non_null(j);
     const cJSON *met = cJSON_GetObjectItemCaseSensitive(j, "metrics");
     const cJSON *ra = cJSON_GetObjectItemCaseSensitive(met, "radius_m");
-    double R = fd_json_num(met, "radius_mean_m"), v = fd_json_num(met, "speed_mean_mps");
-    double *q = malloc(tr.n * sizeof *q);
-    for (size_t i = 0; i < tr.n; i++)
-        q[i] = tr.x[i] - tr.x[0];
-    double dt = (tr.t[tr.n - 1] - tr.t[0]) / (double)(tr.n - 1);
-    size_t min_sep = (size_t)(0.5 * (0.5 * M_PI * R / v) / dt);
+    double R = json_number(met, "radius_mean_m"), v = json_number(met, "speed_mean_mps");
+    double *q = malloc(n * sizeof *q);
+    for (size_t i = 0; i < n; i++)
+        q[i] = x[i] - x[0];
     size_t idx[64];
     int type[64];
-    size_t ne = extrema(q, tr.n, min_sep, idx, type, 64);
+    size_t ne = tm_figures_turn_extrema(t, q, h, n, R, v, idx, type, 64);
+    assert_true(ne >= 2);
     assert_int_equal((int)(ne - 1), cJSON_GetArraySize(ra));
-    for (size_t k = 0; k + 1 < ne; k++)
+    for (size_t k = 0; k + 1 < ne; k++) {
+        assert_int_equal(type[k], -type[k + 1]); /* alternating */
         assert_double_equal(fabs(q[idx[k]] - q[idx[k + 1]]) / 2.0,
                             cJSON_GetArrayItem(ra, (int)k)->valuedouble, 1e-3); /* CSV rounding, sampling */
+    }
     free(q);
+    free(t);
+    free(x);
+    free(h);
     cJSON_Delete(j);
-    fd_traj_free(&tr);
+}
+
+/* tm_turn_extrema is the rule of tm_turn_radii: on a noisy oscillation the radii from its
+ * peaks and troughs are tm_turn_radii's, and wiggles closer than min_sep are no extrema. */
+static void test_turn_extrema_rule(void **state)
+{
+    (void)state;
+    enum { N = 2000 };
+    double q[N];
+    for (int i = 0; i < N; i++) /* 3 m radius, 4 turns, +-1 mm of noise from sample to sample */
+        q[i] = 3.0 * (1.0 - cos(2 * M_PI * 4.0 * i / N)) + (i % 2 ? 1e-3 : -1e-3);
+    size_t idx[64];
+    int type[64];
+    assert_true(tm_turn_extrema(q, N, 1, idx, type, 64) > 40); /* every wiggle */
+    size_t ne = tm_turn_extrema(q, N, 60, idx, type, 64);
+    double rad[16], drift[16];
+    size_t nd, nr = tm_turn_radii(q, N, 60, rad, 16, drift, &nd);
+    assert_int_equal((int)ne, 8); /* 4 peaks, 4 troughs (the noise makes the last but one sample one) */
+    assert_int_equal((int)nr, (int)ne - 1);
+    for (size_t k = 0; k + 1 < ne; k++) {
+        assert_int_equal(type[k], -type[k + 1]);
+        assert_double_equal(fabs(q[idx[k]] - q[idx[k + 1]]) / 2.0, rad[k], 0.0);
+        assert_double_equal(rad[k], 3.0, 5e-3);
+    }
+    assert_int_equal((int)tm_turn_extrema(q, N, 60, idx, type, 3), 3); /* cap */
 }
 
 static void test_study(void **state)
@@ -240,6 +310,7 @@ int main(void)
         cmocka_unit_test(test_trial_straight),
         cmocka_unit_test(test_trial_turn),
         cmocka_unit_test(test_turn_radii_match),
+        cmocka_unit_test(test_turn_extrema_rule),
         cmocka_unit_test(test_study),
         cmocka_unit_test(test_plot_empty),
         cmocka_unit_test(test_no_figures),

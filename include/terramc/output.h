@@ -471,11 +471,19 @@ tm_status tm_figures_trial(const char *dir, int width, int height, int *written,
 struct tm_fig;
 tm_status tm_figures_trial_top(const char *dir, int width, int height, struct tm_fig **fig,
                              tm_error *err);
-/** Draw every figure of a study directory. */
+/** The peaks (type +1) and troughs (-1) that relative_position.png marks on the relative
+ *  position q[0..n-1] (x - x0) of a turning trial's reference point at times t[0..n-1]:
+ *  tm_turn_extrema with min_sep half a quarter turn at the trial's mean radius and speed
+ *  (n / 20 samples when either is not > 0), taken, as the metrics take them, from the
+ *  first eighth of a turn on (heading[0..n-1] in rad; NULL: from the start). Indices into
+ *  t and q in idx; returns the number of extrema (<= cap). */
+size_t tm_figures_turn_extrema(const double *t, const double *q, const double *heading, size_t n,
+                               double radius, double speed, size_t *idx, int *type, size_t cap);
 /** heightmap.png (the trial's road) and psd.png (Welch estimate of its centre longitudinal
  *  section against the target) into dir. */
 tm_status tm_figures_road(const char *dir, const tm_grid *road, const tm_road_spec *target,
                         int width, int height, int *written, tm_error *err);
+/** Draw every figure of a study directory. */
 tm_status tm_figures_study(const char *dir, int width, int height, int *written, tm_error *err);
 /** Detect and draw; TM_EINVAL when the directory has no results. */
 tm_status tm_figures_dir(const char *dir, int width, int height, int *written, tm_error *err);
