@@ -281,6 +281,12 @@ tm_status fd_top_axes(tm_fig *fig, double xlo, double xhi, double ylo, double yh
     return tm_fig_aspect(fig, 1.0, 1000.0, "lateral scale stretched \\times%g", err);
 }
 
+double fd_marked_line(const traj *tr, double offset_front_m)
+{
+    double line = tr->fy[tr->n - 1] - offset_front_m;
+    return isfinite(line) ? line : tr->y[0];
+}
+
 const char *fd_maneuver_title(const char *m)
 {
     if (!strcmp(m, "straight"))

@@ -71,6 +71,10 @@ double fd_interp(const double *x, const double *y, size_t n, double xq);
 /** Equal-scale top view: x and y ranges padded so that the whole path shows. */
 tm_status fd_top_axes(tm_fig *fig, double xlo, double xhi, double ylo, double yhi,
                       const char *ytitle, tm_error *err);
+/** y of a straight trial's marked line, recovered from its files: the front axle's final y
+ *  minus offset_front_m (the metric's definition turned round); the start y of the
+ *  reference point when either is not finite. */
+double fd_marked_line(const traj *tr, double offset_front_m);
 /** Words for a manoeuvre name ("turn_front": "turning test, front-wheel steering"). */
 const char *fd_maneuver_title(const char *m);
 

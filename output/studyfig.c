@@ -227,12 +227,11 @@ static void to_marked_line(const table *t, const char *offcol, traj *trs, const 
     int ct = fd_table_col(t, "trial"), co = fd_table_col(t, offcol);
     for (size_t k = 0; k < ntr; k++) {
         traj *tr = &trs[k];
-        double line = NAN;
+        double offset = NAN;
         for (size_t r = 0; r < t->nrow; r++)
             if (cell(t, r, ct) == (double)ids[k])
-                line = tr->fy[tr->n - 1] - cell(t, r, co);
-        if (!isfinite(line))
-            line = tr->y[0];
+                offset = cell(t, r, co);
+        double line = fd_marked_line(tr, offset);
         for (size_t i = 0; i < tr->n; i++) {
             tr->y[i] -= line;
             tr->fy[i] -= line;

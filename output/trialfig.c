@@ -300,9 +300,7 @@ static tm_status trial_impl(const char *dir, int width, int height, int *written
     snprintf(sub, sizeof sub, "%s, %s, seed %.0f", cJSON_IsString(jv) ? jv->valuestring : "vehicle",
              fd_maneuver_title(man), fd_json_num(j, "seed"));
     /* the reference line through the start: front_y(end) - offset_front_m */
-    double line = straight ? tr.fy[tr.n - 1] - fd_json_num(met, "offset_front_m") : NAN;
-    if (straight && !isfinite(line))
-        line = tr.y[0];
+    double line = straight ? fd_marked_line(&tr, fd_json_num(met, "offset_front_m")) : NAN;
     TRY(trial_top_view(dir, &tr, straight, line, sub, width, height, written, keep, err));
     if (turning)
         TRY(trial_relative(dir, &tr, fd_json_num(met, "radius_mean_m"), fd_json_num(met, "speed_mean_mps"),
