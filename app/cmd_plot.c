@@ -1,6 +1,6 @@
 /*
  * cmd_plot.c — `terramc plot DIR`: (re)draw the figures of a trial or study directory
- * (output/trialfig.c; docs/figures.md).
+ * (output/trialfig.c, studyfig.c, figdir.c; docs/figures.md).
  */
 #include "cli.h"
 

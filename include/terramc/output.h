@@ -145,7 +145,7 @@ void tm_text_measure(const char *markup, double cap_px, int bold, tm_text_metric
 void tm_image_text(tm_image *img, const char *markup, double x, double y, double cap_px,
                    int bold, int rotate90, tm_rgb color);
 
-/* ================================================================ figures (plot.c) */
+/* ================================================================ figures (plot.c, plot_*.c) */
 
 /** A figure: axes, elements, layout. Not thread-safe; one figure per thread. */
 typedef struct tm_fig tm_fig;
@@ -447,7 +447,7 @@ const tm_grid *tm_heightmap16_grid(const tm_heightmap16 *hm);
 /** z_scale_m of the file [m per gray level]. */
 double tm_heightmap16_scale(const tm_heightmap16 *hm);
 
-/* ================================================================ trial and study figures */
+/* ======================================== trial and study figures (trialfig.c, studyfig.c) */
 /*
  * The figures of a trial or study directory, drawn from the files `terramc trial` /
  * `terramc run` (or the study API) wrote: trajectories.png, relative_position.png (turning
