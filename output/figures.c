@@ -1,6 +1,6 @@
 /*
  * figures.c — the road figures and the generic many-trial and histogram figures of
- * terramc/output.h, built only on the public tm_fig_* layer (plot.c).
+ * terramc/output.h, built only on the public tm_fig_* layer (plot.c, plot_*.c).
  *
  * Heightmap: heights in mm on viridis with a colour bar, equal scales on x and v (a map),
  * the lateral axis stretched by a nice factor (noted in the subtitle) when the road is so
