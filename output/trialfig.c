@@ -85,16 +85,12 @@ size_t tm_figures_turn_extrema(const double *t, const double *q, const double *h
 {
     if (n < 2)
         return 0;
-    /* min_sep as vehicle/trial.c: half a quarter turn */
+    /* the metrics' window (tm_turn_window): half a quarter turn at the trial's radius and
+     * speed (a twentieth of the record without them), from the first eighth of a turn on */
     double dt = (t[n - 1] - t[0]) / (double)(n - 1);
-    size_t min_sep = n / 20;
-    if (radius > 0 && speed > 0 && dt > 0)
-        min_sep = (size_t)(0.5 * (0.5 * M_PI * radius / speed) / dt);
-    /* as vehicle/trial.c: extrema from the first eighth of a turn on (a vehicle starting at
-     * rest creeps before its drive input, which is no half-turn extremum) */
-    size_t i0 = 0;
-    while (heading && i0 + 2 < n && fabs(heading[i0] - heading[0]) < 0.25 * M_PI)
-        i0++;
+    size_t min_sep = n / 20, i0 = 0;
+    if (heading && radius > 0 && speed > 0 && dt > 0)
+        i0 = tm_turn_window(heading, n, 0.5 * M_PI * radius / speed, dt, &min_sep);
     size_t ne = tm_turn_extrema(q + i0, n - i0, min_sep, idx, type, cap);
     for (size_t k = 0; k < ne; k++)
         idx[k] += i0;

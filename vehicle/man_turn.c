@@ -194,14 +194,11 @@ static void turn_compute(const void *vp, const tm_trial_samples *s, tm_metric_si
     double *q = s->scratch;
     for (size_t i = 0; i < n; i++)
         q[i] = o[i].x - o[0].x;
-    size_t min_sep = vi_turn_min_sep(s->env->cmd.kin_yaw_rate, s->dt);
-    /* extrema only after the first eighth of a turn (the first true one is at a quarter
-     * turn): a vehicle that starts at rest and waits for its drive (skid steering: the
-     * STEP from t_on) creeps a little on the sloped road before it moves off, and that
-     * creep is no half-turn extremum */
-    size_t i0 = 0;
-    while (i0 + 2 < n && fabs(o[i0].heading - o[0].heading) < 0.25 * M_PI)
-        i0++;
+    double *h = s->scratch + n;
+    for (size_t i = 0; i < n; i++)
+        h[i] = o[i].heading;
+    size_t min_sep;
+    size_t i0 = tm_turn_window(h, n, 0.5 * M_PI / fmax(fabs(s->env->cmd.kin_yaw_rate), 1e-6), s->dt, &min_sep);
     r->n_radius = tm_turn_radii(q + i0, n - i0, min_sep, r->radius, TM_MAX_HALF_TURNS, r->drift, &r->n_drift);
     double sum = 0.0;
     for (size_t i = 0; i < r->n_radius; i++)

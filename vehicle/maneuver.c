@@ -101,12 +101,6 @@ tm_status vi_direction(const tm_config *cfg, int *direction, tm_error *err)
     return tm_error_set(err, TM_EINVAL, "%s: [maneuver] direction = '%s' is not valid: use one of left, right", where, v);
 }
 
-size_t vi_turn_min_sep(double kin_yaw_rate, double dt)
-{
-    double quarter_t = 0.5 * M_PI / fmax(fabs(kin_yaw_rate), 1e-6);
-    return (size_t)(0.5 * quarter_t / dt);
-}
-
 /* ================================================================ metric sink */
 
 void tm_metric_put(tm_metric_sink *s, const char *name, double value)

@@ -190,3 +190,12 @@ double tm_iso2631_awz(const double *a, size_t n, double fs)
     }
     return sqrt(s2 / (double)n);
 }
+
+size_t tm_turn_window(const double *heading, size_t n, double quarter_turn_s, double dt, size_t *min_sep)
+{
+    *min_sep = (size_t)(0.5 * quarter_turn_s / dt);
+    size_t i0 = 0;
+    while (i0 + 2 < n && fabs(heading[i0] - heading[0]) < 0.25 * M_PI)
+        i0++;
+    return i0;
+}

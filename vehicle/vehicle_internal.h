@@ -95,10 +95,6 @@ extern const tm_metric_def vi_m_speed_max, vi_m_speed_min, vi_m_speed_mean, vi_m
 /** [maneuver] step_start and step_end: both or neither, end >= start. */
 tm_status vi_check_step(double step_start, double step_end, const tm_config *cfg, tm_error *err);
 
-/** Fewest samples between two half-turn extrema: half a quarter turn at the kinematic yaw
- *  rate (the rule of the turning-test metrics and of the relative-position figure). */
-size_t vi_turn_min_sep(double kin_yaw_rate, double dt);
-
 /** [maneuver] direction = left (+1, the default) | right (-1). */
 tm_status vi_direction(const tm_config *cfg, int *direction, tm_error *err);
 

@@ -628,6 +628,14 @@ void tm_speed_stats(const double *v, size_t n, double *max, double *min, double 
 size_t tm_turn_extrema(const double *q, size_t n, size_t min_sep, size_t *idx, int *type,
                        size_t cap);
 
+/** The turning-test window (the one rule of the metrics and the relative-position figure):
+ *  half-turn extrema are looked for from the first sample past an eighth of a turn of
+ *  heading[0..n-1] (its index is returned: a vehicle that waits at rest for its drive input
+ *  creeps a little first, and that creep is no extremum), and two extrema closer than half
+ *  a quarter turn are a wiggle: *min_sep = (size_t)(0.5 quarter_turn_s / dt) samples. */
+size_t tm_turn_window(const double *heading, size_t n, double quarter_turn_s, double dt,
+                      size_t *min_sep);
+
 /**
  * Turning-test radii ([T] §4, docs/vehicles.md §5): from the relative position q(t) (one coordinate of the
  * reference point relative to the start), find alternating peaks and troughs
