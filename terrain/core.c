@@ -33,6 +33,7 @@ const char *tm_strerror(tm_status status)
     case TM_EFORMAT: return "malformed input";
     case TM_ESOLVER: return "solver failure";
     case TM_EINTERNAL: return "internal error";
+    case TM_ECANCELED: return "cancelled";
     }
     return "unknown status";
 }

@@ -38,7 +38,8 @@ typedef enum tm_status {
     TM_EIO = 4,       /**< a file could not be read or written */
     TM_EFORMAT = 5,   /**< an input file is malformed */
     TM_ESOLVER = 6,   /**< a numerical solver failed */
-    TM_EINTERNAL = 7  /**< an internal invariant was violated (a bug) */
+    TM_EINTERNAL = 7, /**< an internal invariant was violated (a bug) */
+    TM_ECANCELED = 8  /**< the operation was cancelled on request (e.g. tm_study_cancel) */
 } tm_status;
 
 /** Human-readable name of a status ("invalid argument", ...). Never NULL. */
