@@ -14,6 +14,7 @@
 #include "terramc/montecarlo.h"
 
 #include <pthread.h>
+#include <stdatomic.h>
 
 /** Length of a trial's failure message, NUL included. */
 #define MC_MSG_LEN 512
@@ -24,6 +25,12 @@
 
 /** State of a trial slot on rank 0. */
 enum { MC_PENDING = 0, MC_OK = 1, MC_FAILED = 2 };
+
+/** A failed trial's message (rank 0). */
+typedef struct mc_failure {
+    uint64_t trial;
+    char *msg;
+} mc_failure;
 
 struct tm_study {
     uint64_t seed, trials, batch;
@@ -38,17 +45,16 @@ struct tm_study {
     tm_worker_create_fn wcreate;
     tm_worker_free_fn wfree;
     void *user;
+    tm_study_progress_fn on_progress;
+    void *progress_user;
+    atomic_int cancel;          /* set by tm_study_cancel (lock-free: signal-safe) */
     /* results on rank 0 after a run */
     int have_results;
     tm_sample_stats *mstats;
     tm_pass_rate *cstats;
+    mc_failure *fails;          /* the summary's failed trials, by trial */
+    size_t nfails;
 };
-
-/** A failed trial's message (rank 0). */
-typedef struct mc_failure {
-    uint64_t trial;
-    char *msg;
-} mc_failure;
 
 typedef struct mc_worker mc_worker;
 typedef struct mc_mpi mc_mpi;
@@ -97,6 +103,7 @@ typedef struct mc_run {
     uint64_t run_done, run_failed, failed_before;
     double last_progress;
     int tty, progress_dirty;
+    uint64_t last_reported;     /* trials finished at the last on_progress call */
 
     mc_mpi *mpi;
 } mc_run;
@@ -126,6 +133,11 @@ void mc_set_fatal(mc_run *r, tm_status status, const char *fmt, ...)
     ;
 /** Rank 0: run the checkpoints; *n_final receives the trials of the summary. */
 tm_status mc_rank0_loop(mc_run *r, uint64_t *n_final, double *ci_rel, int *reached);
+/** The engine's verdict on a trial: the trial function returned s with metrics[0..nm-1]
+ *  and msg (len bytes); a TM_OK trial with a non-finite metric fails (TM_EINVAL, "metric 'x'
+ *  is NaN"), a failure without a message gets one, control characters become spaces. */
+tm_status mc_trial_verdict(tm_status s, const char *const *names, size_t nm,
+                           const double *metrics, char *msg, size_t len);
 /** Worker threads for cfg threads = 0 (affinity, shared by the ranks of a node). */
 int mc_default_threads(int local_ranks);
 double mc_now(void);

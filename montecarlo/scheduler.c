@@ -247,36 +247,49 @@ static void outbox_add(mc_run *r, uint64_t trial, const char *row, size_t rowlen
 
 /* ------------------------------------------------------------------ workers */
 
+tm_status mc_trial_verdict(tm_status s, const char *const *names, size_t nm,
+                           const double *metrics, char *msg, size_t len)
+{
+    msg[len - 1] = '\0';
+    if (s == TM_OK) {
+        for (size_t k = 0; k < nm; k++)
+            if (!isfinite(metrics[k])) {
+                s = TM_EINVAL;
+                snprintf(msg, len, "metric '%s' is %s", names[k],
+                         isnan(metrics[k]) ? "NaN" : "infinite");
+                break;
+            }
+    } else if (!msg[0]) {
+        snprintf(msg, len, "trial failed: %s", tm_strerror(s));
+    }
+    for (char *c = msg; *c; c++)
+        if ((unsigned char)*c < 0x20 || *c == 0x7f)
+            *c = ' ';
+    return s;
+}
+
+void tm_study_draw_params(const tm_dist *dists, size_t n, uint64_t seed, uint64_t trial,
+                          double *out)
+{
+    for (size_t j = 0; j < n; j++) {
+        tm_rng rng;
+        tm_rng_init(&rng, seed, trial, TM_STREAM_PARAM(j));
+        out[j] = tm_dist_draw(&dists[j], &rng);
+    }
+}
+
 static void run_trial(mc_worker *w, uint64_t trial)
 {
     mc_run *r = w->r;
     const tm_study *st = r->st;
-    for (size_t j = 0; j < st->np; j++) {
-        tm_rng rng;
-        tm_rng_init(&rng, st->seed, trial, TM_STREAM_PARAM(j));
-        w->params[j] = tm_dist_draw(&st->dists[j], &rng);
-    }
+    tm_study_draw_params(st->dists, st->np, st->seed, trial, w->params);
     for (size_t k = 0; k < st->nm; k++)
         w->metrics[k] = NAN;
     w->msg[0] = '\0';
     tm_status s = st->trial(st->user, w->state, st->seed, trial, w->params, w->metrics, w->msg,
                             sizeof w->msg);
-    w->msg[sizeof w->msg - 1] = '\0';
-    int ok = s == TM_OK;
-    if (ok) {
-        for (size_t k = 0; k < st->nm; k++)
-            if (!isfinite(w->metrics[k])) {
-                ok = 0;
-                snprintf(w->msg, sizeof w->msg, "metric '%s' is %s", st->mnames[k],
-                         isnan(w->metrics[k]) ? "NaN" : "infinite");
-                break;
-            }
-    } else if (!w->msg[0]) {
-        snprintf(w->msg, sizeof w->msg, "trial failed: %s", tm_strerror(s));
-    }
-    for (char *c = w->msg; *c; c++)
-        if ((unsigned char)*c < 0x20 || *c == 0x7f)
-            *c = ' ';
+    int ok = mc_trial_verdict(s, (const char *const *)st->mnames, st->nm, w->metrics, w->msg,
+                              sizeof w->msg) == TM_OK;
     size_t rowlen = mc_format_row(st, trial, ok, w->params, w->metrics, w->row, w->rowcap);
     size_t faillen = ok ? 0 : mc_format_failure(st, trial, w->msg, w->fail, w->failcap);
     if (r->rank == 0)
@@ -428,6 +441,44 @@ static void progress(mc_run *r, int final)
     r->progress_dirty = 1;
 }
 
+/* The caller's progress callback, when the count of finished trials changed (or final). */
+static void report(mc_run *r, int final)
+{
+    const tm_study *st = r->st;
+    if (!st->on_progress)
+        return;
+    pthread_mutex_lock(&r->mu);
+    uint64_t run_done = r->run_done, failed = r->failed_before + r->run_failed;
+    pthread_mutex_unlock(&r->mu);
+    tm_study_progress p;
+    p.done = r->resumed + run_done;
+    if (!final && p.done == r->last_reported)
+        return;
+    r->last_reported = p.done;
+    p.total = st->trials;
+    p.failed = failed;
+    p.ok = p.done - failed;
+    p.elapsed_s = mc_now() - r->t0;
+    st->on_progress(st->progress_user, &p);
+}
+
+void tm_study_cancel(tm_study *st)
+{
+    if (st)
+        atomic_store(&st->cancel, 1);
+}
+
+/* Rank 0, on a cancel: drop the queued trials (the running ones finish and commit). */
+static int cancelled(mc_run *r)
+{
+    if (!atomic_load(&r->st->cancel))
+        return 0;
+    pthread_mutex_lock(&r->mu);
+    r->qhead = r->qtail = 0;
+    pthread_mutex_unlock(&r->mu);
+    return 1;
+}
+
 /* ------------------------------------------------------------------ rank 0's loop */
 
 tm_status mc_rank0_loop(mc_run *r, uint64_t *n_final, double *ci_rel, int *reached)
@@ -443,8 +494,13 @@ tm_status mc_rank0_loop(mc_run *r, uint64_t *n_final, double *ci_rel, int *reach
     *ci_rel = NAN;
     r->last_sync = mc_now();
     r->last_progress = r->t0;
+    r->last_reported = r->resumed;
     tm_status s = TM_OK;
     for (;;) {
+        if (cancelled(r)) {
+            s = TM_ECANCELED;
+            break;
+        }
         if (mc_ensure_capacity(r, goal) != TM_OK) {
             mc_set_fatal(r, TM_ENOMEM, "out of memory for the results of %llu trials (%llu "
                          "bytes each)", (unsigned long long)goal,
@@ -496,9 +552,16 @@ tm_status mc_rank0_loop(mc_run *r, uint64_t *n_final, double *ci_rel, int *reach
                 r->last_sync = now;
             }
             progress(r, 0);
+            report(r, 0);
+            if (cancelled(r)) {
+                s = TM_ECANCELED;
+                break;
+            }
             if (done)
                 break;
         }
+        if (s == TM_ECANCELED)
+            break;
         pthread_mutex_lock(&r->mu);
         s = r->fatal;
         pthread_mutex_unlock(&r->mu);
@@ -521,9 +584,10 @@ tm_status mc_rank0_loop(mc_run *r, uint64_t *n_final, double *ci_rel, int *reach
         uint64_t step = goal / 10 > b ? goal / 10 : b;
         goal = N - goal > step ? goal + step : N;
     }
-    if (s == TM_OK)
+    if (s == TM_OK) {
         progress(r, 1);
-    else if (r->tty && r->progress_dirty && !st->quiet && st->progress)
+        report(r, 1);
+    } else if (r->tty && r->progress_dirty && !st->quiet && st->progress)
         fputc('\n', st->progress);
     *n_final = prev;
     return s;

@@ -73,6 +73,9 @@ void tm_study_free(tm_study *st)
     free(st->fingerprint);
     free(st->mstats);
     free(st->cstats);
+    for (size_t k = 0; k < st->nfails; k++)
+        free(st->fails[k].msg);
+    free(st->fails);
     free(st);
 }
 
@@ -170,6 +173,9 @@ tm_status tm_study_create(const tm_study_config *cfg, tm_study **out, tm_error *
     st->wcreate = cfg->worker_create;
     st->wfree = cfg->worker_free;
     st->user = cfg->user;
+    st->on_progress = cfg->on_progress;
+    st->progress_user = cfg->progress_user;
+    atomic_init(&st->cancel, 0);
     st->pnames = calloc(st->np + 1, sizeof *st->pnames);
     st->dists = calloc(st->np + 1, sizeof *st->dists);
     st->mnames = calloc(st->nm, sizeof *st->mnames);
@@ -227,6 +233,36 @@ const tm_pass_rate *tm_study_criterion_rate(const tm_study *st, size_t k)
 const char *tm_study_criterion_text(const tm_study *st, size_t k)
 {
     return st && k < st->nc ? st->crit[k].text : NULL;
+}
+
+size_t tm_study_failure_count(const tm_study *st)
+{
+    return st && st->have_results ? st->nfails : 0;
+}
+
+const char *tm_study_failure(const tm_study *st, size_t k, uint64_t *trial)
+{
+    if (!st || !st->have_results || k >= st->nfails)
+        return NULL;
+    if (trial)
+        *trial = st->fails[k].trial;
+    return st->fails[k].msg;
+}
+
+/* After mc_outputs_finish (failures sorted by trial): keep those of the summary's trials. */
+static void keep_failures(tm_study *st, mc_run *r, uint64_t n)
+{
+    size_t k = 0;
+    for (size_t i = 0; i < r->nfails; i++) {
+        if (r->fails[i].trial < n && r->state[r->fails[i].trial] == MC_FAILED)
+            r->fails[k++] = r->fails[i];
+        else
+            free(r->fails[i].msg);
+    }
+    st->fails = r->fails;
+    st->nfails = k;
+    r->fails = NULL;
+    r->nfails = 0;
 }
 
 /* ------------------------------------------------------------------ summary */
@@ -424,7 +460,24 @@ tm_status tm_study_run(tm_study *st, tm_study_result *res, tm_error *err)
     mc_workers_stop(r);
 
     if (r->rank == 0) {
-        if (s != TM_OK) {
+        if (s == TM_ECANCELED && r->fatal != TM_OK)
+            s = r->fatal; /* a fatal error on the way out wins over the cancel */
+        if (s == TM_ECANCELED) {
+            for (uint64_t i = 0; i < r->cap && i < st->trials; i++) {
+                res->ok += r->state[i] == MC_OK;
+                res->failed += r->state[i] == MC_FAILED;
+            }
+            res->trials = res->ok + res->failed;
+            res->resumed = r->resumed;
+            res->threads = r->threads;
+            res->ranks = r->ranks;
+            res->wall_s = mc_now() - r->t0;
+            res->exit_code = 1;
+            mc_outputs_sync(r);
+            tm_error_set(err, s, "cancelled with %llu of %llu trials done; resume the study in "
+                         "'%s' to finish it", (unsigned long long)res->trials,
+                         (unsigned long long)st->trials, st->dir);
+        } else if (s != TM_OK) {
             tm_error_set(err, s, "%s", r->fatal_msg);
         } else {
             res->trials = n_final;
@@ -447,6 +500,7 @@ tm_status tm_study_run(tm_study *st, tm_study_result *res, tm_error *err)
                 }
                 s = mc_outputs_finish(r, text, err);
                 free(text);
+                keep_failures(st, r, n_final);
             }
         }
     }

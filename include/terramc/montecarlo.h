@@ -199,6 +199,31 @@ typedef tm_status (*tm_trial_fn)(void *user, void *worker, uint64_t seed, uint64
                                  const double *params, double *metrics, char *message,
                                  size_t message_len);
 
+/**
+ * Draw the parameters of trial `trial`: out[j] = tm_dist_draw(&dists[j], stream (seed, trial,
+ * TM_STREAM_PARAM(j))) for j < n. The one rule the engine's workers use, so a caller can
+ * reproduce any trial's values (e.g. to replay it) without running the study.
+ */
+void tm_study_draw_params(const tm_dist *dists, size_t n, uint64_t seed, uint64_t trial,
+                          double *out);
+
+/** Where a running study stands (tm_study_progress_fn). */
+typedef struct tm_study_progress {
+    uint64_t done;      /**< trials finished, resumed ones included [trials] */
+    uint64_t total;     /**< trials planned (with target_ci: the limit) [trials] */
+    uint64_t ok;        /**< finished successfully [trials] */
+    uint64_t failed;    /**< finished as failed [trials] */
+    double elapsed_s;   /**< wall-clock time since the run started [s] */
+} tm_study_progress;
+
+/**
+ * Progress callback: called on rank 0 from the thread that called tm_study_run() (the
+ * coordinating thread, never a worker) each time the number of finished trials has changed
+ * (checked every 50 ms, every 1 ms with several ranks), and once more when the last trial is
+ * in. It may call tm_study_cancel(); it must not call tm_study_run() or tm_study_free().
+ */
+typedef void (*tm_study_progress_fn)(void *user, const tm_study_progress *progress);
+
 /** What to run. Fill with tm_study_config_init(), then set the fields; the arrays and strings
  *  are copied by tm_study_create() (the caller keeps ownership). */
 typedef struct tm_study_config {
@@ -224,6 +249,8 @@ typedef struct tm_study_config {
                                  a terminal, a plain line every 5 s otherwise */
     const char *fingerprint;/**< configuration text (e.g. the canonical INI); a resume must
                                  present the same text. NULL = "" */
+    tm_study_progress_fn on_progress; /**< optional progress callback (rank 0) */
+    void *progress_user;    /**< passed to on_progress */
     tm_trial_fn trial;      /**< the trial function (required) */
     tm_worker_create_fn worker_create; /**< optional */
     tm_worker_free_fn worker_free;     /**< optional */
@@ -248,6 +275,16 @@ typedef struct tm_study tm_study;
 tm_status tm_study_create(const tm_study_config *cfg, tm_study **study, tm_error *err);
 void tm_study_free(tm_study *study);
 
+/**
+ * Ask a study to stop: it schedules no new trial, lets the trials that are running finish
+ * and record their rows, and tm_study_run() returns TM_ECANCELED without writing
+ * summary.json — the directory is left as an interrupted study that `resume` finishes.
+ * Thread-safe and async-signal-safe (one lock-free atomic store): call it from another
+ * thread, a progress callback or a signal handler, before or during the run. Under MPI it
+ * counts on rank 0 (the scheduler); the other ranks follow.
+ */
+void tm_study_cancel(tm_study *study);
+
 /** Outcome of tm_study_run() (identical on every MPI rank). */
 typedef struct tm_study_result {
     uint64_t trials;    /**< trials in the summary (< cfg.trials when target_ci stopped) */
@@ -268,8 +305,9 @@ typedef struct tm_study_result {
  * summary.json and the sorted failures.csv at the end. Returns TM_OK when the study completed
  * (failed trials included: see result->failed and exit_code), TM_EINVAL for a refused resume
  * (different fingerprint, seed, parameters or metrics) or when launched by mpirun without
- * tm_mpi_init(), TM_EIO for an unwritable directory or file, or the status of a failing
- * worker_create. Under MPI every rank must call it with the same configuration; every rank
+ * tm_mpi_init(), TM_EIO for an unwritable directory or file, TM_ECANCELED after
+ * tm_study_cancel() (result->ok and ->failed then count the trials finished so far, and
+ * result->trials their sum), or the status of a failing worker_create. Under MPI every rank must call it with the same configuration; every rank
  * returns the same status and result. A study may be run once.
  */
 tm_status tm_study_run(tm_study *study, tm_study_result *result, tm_error *err);
@@ -281,6 +319,12 @@ const tm_sample_stats *tm_study_metric_stats(const tm_study *study, size_t j);
 const tm_pass_rate *tm_study_criterion_rate(const tm_study *study, size_t k);
 /** Canonical text of criterion k (the summary.json key), NULL when out of range. */
 const char *tm_study_criterion_text(const tm_study *study, size_t k);
+/** After a successful run, on rank 0: the number of failed trials of the summary
+ *  (result->failed; 0 otherwise). */
+size_t tm_study_failure_count(const tm_study *study);
+/** Failed trial k (k < tm_study_failure_count(), in trial order): its message (as in
+ *  failures.csv), and its index in *trial (may be NULL). NULL when k is out of range. */
+const char *tm_study_failure(const tm_study *study, size_t k, uint64_t *trial);
 
 /* ---------------------------------------------------------------- MPI */
 
