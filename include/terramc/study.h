@@ -1,0 +1,189 @@
+/*
+ * terramc/study.h — the vehicle study: a Monte Carlo study (montecarlo.h) of the seeded trials
+ * of vehicle.h, built from a trial INI plus a [study] section. This is `terramc run` as a
+ * library: create it from a parsed configuration, run it (progress callback, cancellation),
+ * read the summary as data, write the trajectories of the first trials, replay any trial.
+ *
+ *     tm_vstudy_options o;  tm_vstudy_options_init(&o);  o.trials = 200;  o.out_dir = "out";
+ *     tm_vstudy *vs;  tm_study_result res;
+ *     if (tm_vstudy_create(cfg, &o, &vs, &err) != TM_OK) ...     (nothing written)
+ *     if (tm_vstudy_run(vs, NULL, NULL, &res, &err) != TM_OK) ...
+ *     const tm_sample_stats *s = tm_vstudy_metric_stats_by_name(vs, "deviation_front_pct");
+ *     tm_vstudy_write_trajectories(vs, NULL, &err);
+ *     tm_vstudy_free(vs);
+ *
+ * The INI ([study] keys, distributions, several manoeuvres per trial, metric names, seeding):
+ * docs/montecarlo.md §12 and §"The study API"; examples/study_api.c is a complete program.
+ *
+ * Threads: a study is used from one thread at a time, except tm_vstudy_cancel() (any thread,
+ * or a signal handler). Replays only read the study: several replay handles may run in
+ * parallel threads. Under MPI every rank calls tm_vstudy_create() and tm_vstudy_run() with the
+ * same configuration; only rank 0 writes files and has the summary.
+ */
+#ifndef TERRAMC_STUDY_H
+#define TERRAMC_STUDY_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "terramc/core.h"
+#include "terramc/montecarlo.h"
+#include "terramc/vehicle.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Most manoeuvres a study may run per trial ([study] maneuvers). */
+#define TM_VSTUDY_MAX_MANEUVERS 4
+
+/** Overrides of the INI's [study] section. Fill with tm_vstudy_options_init(). */
+typedef struct tm_vstudy_options {
+    int64_t trials;        /**< number of trials (with target_ci: the limit) [trials], >= 1;
+                                0 = [study] trials, else 1000 */
+    int threads;           /**< worker threads per rank [threads], 0 = every core, <= 4096;
+                                -1 = [study] threads, else 0 */
+    int seed_set;          /**< nonzero: use `seed`; 0 = [study] seed, else the trial seed */
+    uint64_t seed;         /**< study seed [-] (with seed_set) */
+    const char *out_dir;   /**< output directory (created with its parents); NULL =
+                                "study-out" */
+    int resume;            /**< nonzero: finish the study already in out_dir (same INI and
+                                seed; docs/montecarlo.md §8) */
+    double target_ci;      /**< stop when the relative 95 % CI half-width of the primary
+                                metric is below this [-], in (0, 1); 0 = run every trial;
+                                -1 = [study] target_ci, else 0 */
+    int quiet;             /**< nonzero: no progress line on progress_stream */
+    FILE *progress_stream; /**< the engine's progress line (docs/montecarlo.md §10), e.g.
+                                stderr; NULL = none. The library prints nothing else. */
+} tm_vstudy_options;
+
+/** Defaults: everything from the INI (trials 0, threads -1, seed_set 0, target_ci -1),
+ *  out_dir NULL, no resume, not quiet, no progress stream. */
+void tm_vstudy_options_init(tm_vstudy_options *opts);
+
+/** A vehicle study: set-ups of its manoeuvres, drawn parameters, metrics, the engine. */
+typedef struct tm_vstudy tm_vstudy;
+
+/**
+ * Build a study from cfg (a trial INI with [study]; cfg is not modified and may be freed
+ * afterwards) and opts (NULL = defaults): parses [study], records every value written as a
+ * distribution as a parameter named "section.key", validates the set-up of each manoeuvre
+ * with the distributions' means, checks that each random key is one a trial can vary, names
+ * the metrics ("turn_front.radius_mean_m" with several manoeuvres) and validates criteria and
+ * the primary metric. TM_EINVAL (or the set-up's status, e.g. TM_EIO for a missing .tir
+ * file) with the message `terramc run` prints, TM_ENOMEM. Nothing is written.
+ */
+tm_status tm_vstudy_create(const tm_config *cfg, const tm_vstudy_options *opts, tm_vstudy **vs,
+                           tm_error *err);
+void tm_vstudy_free(tm_vstudy *vs);
+
+/**
+ * Run the study (once): trials.csv, failures.csv, summary.json in the output directory, as
+ * tm_study_run(). progress (may be NULL) is called with user on rank 0 from this thread
+ * (tm_study_progress_fn). Returns TM_OK when the study completed (failed trials included:
+ * result->failed, result->exit_code 3), TM_ECANCELED after tm_vstudy_cancel() (the directory
+ * is resumable: create the study again with resume set), or tm_study_run()'s errors.
+ */
+tm_status tm_vstudy_run(tm_vstudy *vs, tm_study_progress_fn progress, void *user,
+                        tm_study_result *result, tm_error *err);
+
+/** Stop a running study (tm_study_cancel): thread-safe and async-signal-safe. */
+void tm_vstudy_cancel(tm_vstudy *vs);
+
+/* ---------------------------------------------------------------- what the study is */
+
+uint64_t tm_vstudy_seed(const tm_vstudy *vs);
+/** Trials planned (with target_ci: the limit). */
+uint64_t tm_vstudy_trials(const tm_vstudy *vs);
+const char *tm_vstudy_out_dir(const tm_vstudy *vs);
+/** [study] trajectories: trials 0 .. this-1 keep their trajectory (default 3). */
+uint64_t tm_vstudy_trajectories(const tm_vstudy *vs);
+/** Manoeuvres per trial (1, or the [study] maneuvers list) and the set-up of each. */
+size_t tm_vstudy_maneuver_count(const tm_vstudy *vs);
+const tm_trial_setup *tm_vstudy_setup(const tm_vstudy *vs, size_t m);
+/** Drawn parameters: name "section.key" and distribution of parameter j (NULL when out of
+ *  range). */
+size_t tm_vstudy_param_count(const tm_vstudy *vs);
+const char *tm_vstudy_param_name(const tm_vstudy *vs, size_t j);
+const tm_dist *tm_vstudy_param_dist(const tm_vstudy *vs, size_t j);
+/** Study metrics: j < count, in the columns' order of trials.csv. */
+size_t tm_vstudy_metric_count(const tm_vstudy *vs);
+/** Name of metric j in trials.csv / summary.json ("radius_mean_m", or
+ *  "turn_front.radius_mean_m" with several manoeuvres); NULL when out of range. */
+const char *tm_vstudy_metric_name(const tm_vstudy *vs, size_t j);
+/** Definition of metric j (unit, description; def->name is the name without the
+ *  manoeuvre); NULL when out of range. */
+const tm_metric_def *tm_vstudy_metric_def(const tm_vstudy *vs, size_t j);
+/** Index of the metric called name (tm_vstudy_metric_name), SIZE_MAX when there is none. */
+size_t tm_vstudy_metric_index(const tm_vstudy *vs, const char *name);
+
+/* ---------------------------------------------------------------- the summary (rank 0,
+ * after a completed run; NULL / 0 otherwise) */
+
+const tm_sample_stats *tm_vstudy_metric_stats(const tm_vstudy *vs, size_t j);
+const tm_sample_stats *tm_vstudy_metric_stats_by_name(const tm_vstudy *vs, const char *name);
+size_t tm_vstudy_criterion_count(const tm_vstudy *vs);
+/** Canonical text of criterion k (the summary.json key); available before the run. */
+const char *tm_vstudy_criterion_text(const tm_vstudy *vs, size_t k);
+const tm_pass_rate *tm_vstudy_criterion_rate(const tm_vstudy *vs, size_t k);
+/** The failed trials of the summary, in trial order: message of failure k, trial index in
+ *  *trial (may be NULL). */
+size_t tm_vstudy_failure_count(const tm_vstudy *vs);
+const char *tm_vstudy_failure(const tm_vstudy *vs, size_t k, uint64_t *trial);
+
+/* ---------------------------------------------------------------- replaying a trial */
+
+/** A replay workspace: solver memory for every manoeuvre, the last replayed trial. */
+typedef struct tm_vstudy_replay tm_vstudy_replay;
+
+/** A workspace for replaying trials of vs (which must outlive it). TM_ENOMEM. */
+tm_status tm_vstudy_replay_create(const tm_vstudy *vs, tm_vstudy_replay **rp, tm_error *err);
+void tm_vstudy_replay_free(tm_vstudy_replay *rp);
+
+/**
+ * Run trial `trial` again exactly as the study's engine ran it: the same parameter draws
+ * (tm_study_draw_params), the same road, every manoeuvre in order until one fails, the same
+ * metrics bit for bit and the same verdict (a non-finite metric fails the trial). record:
+ * also keep each manoeuvre's trajectory rows. Returns the trial's status: TM_OK when it
+ * succeeded, otherwise its failure with the message failures.csv holds in err.
+ */
+tm_status tm_vstudy_replay_run(tm_vstudy_replay *rp, uint64_t trial, int record, tm_error *err);
+/** Status and trial index (may be NULL) of the last replay; TM_EINVAL before the first. */
+tm_status tm_vstudy_replay_status(const tm_vstudy_replay *rp, uint64_t *trial);
+/** Drawn parameters of the last replay (*n of them, n may be NULL). */
+const double *tm_vstudy_replay_params(const tm_vstudy_replay *rp, size_t *n);
+/** Study metric j of the last replay, as trials.csv holds it (NaN when not computed). */
+double tm_vstudy_replay_metric(const tm_vstudy_replay *rp, size_t j);
+/** Result of manoeuvre m of the last replay; NULL when m was not run (an earlier manoeuvre
+ *  failed) or is out of range. */
+const tm_trial_result *tm_vstudy_replay_result(const tm_vstudy_replay *rp, size_t m);
+/** Trajectory rows of manoeuvre m (tm_trial_setup_ncolumns() doubles each, *nrec rows) of a
+ *  recorded replay; NULL otherwise. */
+const double *tm_vstudy_replay_record(const tm_vstudy_replay *rp, size_t m, size_t *nrec);
+/** The road of the last replayed trial (valid until the next replay or free). */
+const tm_grid *tm_vstudy_replay_road(const tm_vstudy_replay *rp);
+/** Write the recorded trajectories of the last replay into dir: trajectory_<trial>.csv, or
+ *  trajectory_<manoeuvre>_<trial>.csv per successful manoeuvre with several. TM_EINVAL when
+ *  the replay was not recorded, TM_EIO. */
+tm_status tm_vstudy_replay_write(const tm_vstudy_replay *rp, const char *dir, tm_error *err);
+
+/* ---------------------------------------------------------------- outputs */
+
+/**
+ * After a completed run, on rank 0 (a no-op on other ranks): replay trials
+ * min(trajectories, trials of the summary) - 1 down to 0 with their draws and write their
+ * trajectories into the output directory (tm_vstudy_replay_write; a failed trial has none),
+ * so which files exist does not depend on threads, ranks or scheduling. rp: the workspace to
+ * use (NULL: a temporary one); on return it holds trial 0's replay (for its road, e.g.
+ * tm_figures_road). Returns the first write error after trying every trial; TM_EINVAL
+ * before a completed run.
+ */
+tm_status tm_vstudy_write_trajectories(const tm_vstudy *vs, tm_vstudy_replay *rp,
+                                       tm_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* TERRAMC_STUDY_H */

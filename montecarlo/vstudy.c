@@ -1,0 +1,748 @@
+/*
+ * vstudy.c — the vehicle study (include/terramc/study.h): the INI's [study] section, the
+ * distributions and the manoeuvres of a trial file turned into a Monte Carlo study of the
+ * generic engine (study.c) whose trial function runs the vehicle trials (vehicle/trial.c).
+ *
+ * Create: read [study] (command-line overrides first), collect the values written as
+ * distributions (the effective entry of a key only), replace each by its mean in a private copy
+ * of the configuration and build one trial set-up per manoeuvre from it (so the road plan and
+ * the geometry are validated), probe that every random key is one tm_trial_work_set accepts,
+ * name the metrics, and validate the engine's configuration (criteria, primary). The
+ * fingerprint of a resume is the canonical text of the configuration as given.
+ *
+ * A trial: per worker one tm_trial_work per manoeuvre; reset, apply the draws, run; the
+ * manoeuvres run in order on the same (seed, trial) road until one fails. The replay runs the
+ * same function on a worker of its own with the draws of tm_study_draw_params and the engine's
+ * verdict (mc_trial_verdict), so it reproduces the engine's row bit for bit.
+ */
+#include "mc_internal.h"
+
+#include "terramc/study.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MAXM TM_VSTUDY_MAX_MANEUVERS
+
+/* A study parameter: the INI key it replaces and its column name. */
+typedef struct vs_param {
+    char sec[32], key[64], name[100];
+} vs_param;
+
+struct tm_vstudy {
+    tm_config *cfg;                  /* private copy; distributions replaced by their means */
+    tm_trial_setup *setups[MAXM];    /* one per manoeuvre */
+    size_t n_setups;
+    size_t n_each[MAXM];             /* study metrics of each manoeuvre */
+    size_t np;                       /* drawn parameters */
+    vs_param *params;
+    const char **pnames;             /* -> params[j].name */
+    tm_dist *dists;
+    size_t nm;                       /* study metrics */
+    char (*mstore)[96];
+    const char **mnames;             /* -> mstore[j] */
+    const tm_metric_def **mdefs;
+    const char **crit;               /* [study] criterion texts (in cfg) */
+    size_t ncrit;
+    char *canon;                     /* fingerprint */
+    char *out_dir;
+    uint64_t seed, trials, trajectories;
+    tm_vstudy_options opts;
+    tm_study *study;
+    int ran;                         /* tm_vstudy_run was called */
+    tm_status run_status;
+    uint64_t done;                   /* trials of the summary after a completed run */
+};
+
+/* A worker: one trial workspace per manoeuvre, and what the last trial left. */
+typedef struct vs_worker {
+    tm_trial_work *w[MAXM];
+    tm_trial_result res[MAXM];
+    double *rec[MAXM];
+    size_t nrec[MAXM];
+    size_t ran;                      /* manoeuvres run by the last trial */
+} vs_worker;
+
+struct tm_vstudy_replay {
+    const tm_vstudy *vs;
+    vs_worker *w;
+    int have, recorded;
+    uint64_t trial;
+    tm_status status;
+    double *params, *metrics;
+};
+
+/* The INI word of a set-up's manoeuvre (the only place that looks at its representation). */
+static const char *maneuver_word(const tm_trial_setup *s)
+{
+    return tm_maneuver_name(tm_trial_setup_maneuver(s)->type);
+}
+
+void tm_vstudy_options_init(tm_vstudy_options *o)
+{
+    memset(o, 0, sizeof *o);
+    o->threads = -1;
+    o->target_ci = -1.0;
+}
+
+/* ------------------------------------------------------------------ trials */
+
+static void worker_free(void *user, void *worker)
+{
+    (void)user;
+    vs_worker *rw = worker;
+    if (!rw)
+        return;
+    for (size_t i = 0; i < MAXM; i++) {
+        tm_trial_work_free(rw->w[i]);
+        free(rw->rec[i]);
+    }
+    free(rw);
+}
+
+static tm_status worker_create(void *user, void **worker, tm_error *err)
+{
+    const tm_vstudy *vs = user;
+    vs_worker *rw = calloc(1, sizeof *rw);
+    if (!rw)
+        return tm_error_set(err, TM_ENOMEM, "out of memory");
+    for (size_t i = 0; i < vs->n_setups; i++) {
+        tm_status st = tm_trial_work_create(vs->setups[i], &rw->w[i], err);
+        if (st != TM_OK) {
+            worker_free(user, rw);
+            return st;
+        }
+    }
+    *worker = rw;
+    return TM_OK;
+}
+
+/* Trial `trial` of every manoeuvre with the drawn params, until one fails; metrics (may be
+ * NULL) receive the study metrics; record: keep the trajectory rows in the worker. */
+static tm_status run_one(const tm_vstudy *vs, vs_worker *rw, uint64_t seed, uint64_t trial,
+                         const double *params, double *metrics, char *msg, size_t msg_len,
+                         int record)
+{
+    size_t off = 0;
+    rw->ran = 0;
+    for (size_t m = 0; m < vs->n_setups; m++) {
+        tm_trial_work *w = rw->w[m];
+        tm_trial_result *r = &rw->res[m];
+        tm_error e;
+        tm_trial_work_reset(w);
+        for (size_t i = 0; i < vs->np; i++)
+            if (tm_trial_work_set(w, vs->params[i].sec, vs->params[i].key, params[i], &e) != TM_OK) {
+                snprintf(msg, msg_len, "%s", e.message);
+                return e.status;
+            }
+        free(rw->rec[m]);
+        rw->rec[m] = NULL;
+        rw->nrec[m] = 0;
+        tm_trial_run(vs->setups[m], w, seed, trial, r, record ? &rw->rec[m] : NULL,
+                     record ? &rw->nrec[m] : NULL);
+        rw->ran = m + 1;
+        if (r->status != TM_OK) {
+            snprintf(msg, msg_len, "%s%s%s", vs->n_setups > 1 ? maneuver_word(vs->setups[m]) : "",
+                     vs->n_setups > 1 ? ": " : "", r->message);
+            return r->status;
+        }
+        if (metrics)
+            for (size_t j = 0; j < vs->n_each[m]; j++)
+                metrics[off + j] = tm_trial_metric_value(vs->setups[m], r, j);
+        off += vs->n_each[m];
+    }
+    return TM_OK;
+}
+
+static tm_status engine_trial(void *user, void *worker, uint64_t seed, uint64_t trial,
+                              const double *params, double *metrics, char *msg, size_t msg_len)
+{
+    return run_one(user, worker, seed, trial, params, metrics, msg, msg_len, 0);
+}
+
+/* ------------------------------------------------------------------ create */
+
+void tm_vstudy_free(tm_vstudy *vs)
+{
+    if (!vs)
+        return;
+    tm_study_free(vs->study);
+    for (size_t m = 0; m < vs->n_setups; m++)
+        tm_trial_setup_free(vs->setups[m]);
+    tm_config_free(vs->cfg);
+    free(vs->params);
+    free(vs->pnames);
+    free(vs->dists);
+    free(vs->mstore);
+    free(vs->mnames);
+    free(vs->mdefs);
+    free(vs->crit);
+    free(vs->canon);
+    free(vs->out_dir);
+    free(vs);
+}
+
+/* A number of [study]: 0 when absent, 1 when valid (in *out), -1 with the message in err.
+ * whole: integers only; open: (lo, hi) instead of [lo, hi]. */
+static int study_num(const tm_config *cfg, const char *key, int whole, double lo, double hi,
+                     int open, const char *range, double *out, tm_error *err)
+{
+    const char *where = NULL;
+    const char *sv = tm_config_get(cfg, "study", key, &where);
+    if (!sv)
+        return 0;
+    char *end;
+    double v = strtod(sv, &end);
+    int ok = !*end && (open ? (v > lo && v < hi) : (v >= lo && v <= hi)) && (!whole || v == floor(v));
+    if (!ok) {
+        tm_error_set(err, TM_EINVAL, "%s: [study] %s = '%s' is not valid: %s", where, key, sv, range);
+        return -1;
+    }
+    *out = v;
+    return 1;
+}
+
+static tm_status check_options(const tm_vstudy_options *o, tm_error *err)
+{
+    if (o->trials < 0)
+        return tm_error_set(err, TM_EINVAL, "options: trials = %lld is not valid: give at least "
+                            "1 trial, or 0 for [study] trials", (long long)o->trials);
+    if (o->threads < -1 || o->threads > 4096)
+        return tm_error_set(err, TM_EINVAL, "options: threads = %d is not valid: give 0 (every "
+                            "core) .. 4096, or -1 for [study] threads", o->threads);
+    if (!(o->target_ci == -1.0 || (o->target_ci >= 0.0 && o->target_ci < 1.0)))
+        return tm_error_set(err, TM_EINVAL, "options: target_ci = %g is not valid: give a "
+                            "relative half-width in (0, 1), 0 for none or -1 for [study] "
+                            "target_ci", o->target_ci);
+    if (o->out_dir && !*o->out_dir)
+        return tm_error_set(err, TM_EINVAL, "options: out_dir is empty: give a directory, or "
+                            "NULL for study-out");
+    return TM_OK;
+}
+
+/* [study]: the numbers (unless overridden), the criteria; unknown keys are refused. */
+static tm_status read_study_section(tm_vstudy *vs, int64_t *trials, int *threads, int *seed_set,
+                                    double *target, tm_error *err)
+{
+    const tm_config *cfg = vs->cfg;
+    double v;
+    int r;
+    if (*trials == 0) {
+        if ((r = study_num(cfg, "trials", 1, 1, 1e9, 0, "give a whole number in [1, 1e9]", &v, err)) < 0)
+            return TM_EINVAL;
+        *trials = r ? (int64_t)v : 0;
+    }
+    if (*threads < 0) {
+        if ((r = study_num(cfg, "threads", 1, 0, 4096, 0, "give 0 (every core) .. 4096", &v, err)) < 0)
+            return TM_EINVAL;
+        *threads = r ? (int)v : 0;
+    }
+    if (!*seed_set) {
+        if ((r = study_num(cfg, "seed", 1, 0, 9007199254740992.0, 0, "give a whole number >= 0", &v, err)) < 0)
+            return TM_EINVAL;
+        if (r) {
+            vs->seed = (uint64_t)v;
+            *seed_set = 1;
+        }
+    }
+    if (*target < 0) {
+        if ((r = study_num(cfg, "target_ci", 0, 0, 1, 1, "give a relative half-width in (0, 1)", &v, err)) < 0)
+            return TM_EINVAL;
+        *target = r ? v : 0.0;
+    }
+    vs->trajectories = 3;
+    if ((r = study_num(cfg, "trajectories", 1, 0, 1000, 0, "give 0 .. 1000", &v, err)) < 0)
+        return TM_EINVAL;
+    if (r)
+        vs->trajectories = (uint64_t)v;
+    size_t n = tm_config_count(cfg);
+    vs->crit = calloc(n + 1, sizeof *vs->crit);
+    vs->params = calloc(TM_MC_MAX_PARAMS, sizeof *vs->params);
+    vs->pnames = calloc(TM_MC_MAX_PARAMS, sizeof *vs->pnames);
+    vs->dists = calloc(TM_MC_MAX_PARAMS, sizeof *vs->dists);
+    if (!vs->crit || !vs->params || !vs->pnames || !vs->dists)
+        return tm_error_set(err, TM_ENOMEM, "out of memory");
+    for (size_t i = 0; i < n; i++) {
+        const char *sec, *key, *val, *wh;
+        tm_config_entry(cfg, i, &sec, &key, &val, &wh);
+        if (strcmp(sec, "study") != 0)
+            continue;
+        if (!strcmp(key, "criterion"))
+            vs->crit[vs->ncrit++] = val;
+        else if (strcmp(key, "trials") && strcmp(key, "threads") && strcmp(key, "seed") &&
+                 strcmp(key, "target_ci") && strcmp(key, "trajectories") && strcmp(key, "primary") &&
+                 strcmp(key, "maneuvers"))
+            return tm_error_set(err, TM_EINVAL, "%s: unknown key '%s' in [study]: known keys are "
+                                "trials, threads, seed, criterion, primary, target_ci, "
+                                "trajectories, maneuvers", wh, key);
+    }
+    return TM_OK;
+}
+
+/* Distributions: record them and replace each by its mean (the set-up is validated with it). */
+static tm_status read_distributions(tm_vstudy *vs, tm_error *err)
+{
+    tm_config *cfg = vs->cfg;
+    size_t entries = tm_config_count(cfg);
+    for (size_t i = 0; i < entries; i++) {
+        const char *sec, *key, *val, *wh;
+        tm_config_entry(cfg, i, &sec, &key, &val, &wh);
+        if (!strcmp(sec, "study") || !strchr(val, '('))
+            continue;
+        /* only the effective (last) entry of a key counts */
+        if (tm_config_get(cfg, sec, key, NULL) != val)
+            continue;
+        tm_dist d;
+        tm_error de;
+        if (tm_dist_parse(val, &d, &de) != TM_OK)
+            return tm_error_set(err, TM_EINVAL, "%s: [%s] %s = '%s': %s", wh, sec, key, val, de.message);
+        if (!tm_dist_is_random(&d))
+            continue;
+        if (vs->np == TM_MC_MAX_PARAMS)
+            return tm_error_set(err, TM_EINVAL, "%s: too many random values (at most %d)", wh,
+                                TM_MC_MAX_PARAMS);
+        vs_param *p = &vs->params[vs->np];
+        snprintf(p->sec, sizeof p->sec, "%s", sec);
+        snprintf(p->key, sizeof p->key, "%s", key);
+        snprintf(p->name, sizeof p->name, "%s.%s", sec, key);
+        vs->pnames[vs->np] = p->name;
+        vs->dists[vs->np++] = d;
+        char mean[64], whb[4200];
+        snprintf(mean, sizeof mean, "%.17g", tm_dist_mean(&d));
+        snprintf(whb, sizeof whb, "%s", wh);
+        if (tm_config_set_value(cfg, sec, key, mean, whb) != TM_OK)
+            return tm_error_set(err, TM_ENOMEM, "out of memory");
+    }
+    return TM_OK;
+}
+
+/* One set-up per manoeuvre of [study] maneuvers (or the trial's own). */
+static tm_status build_setups(tm_vstudy *vs, tm_error *err)
+{
+    const char *where;
+    const char *mlist = tm_config_get(vs->cfg, "study", "maneuvers", &where);
+    char mbuf[256];
+    const char *names[MAXM];
+    size_t nman = 0;
+    tm_error e;
+    if (mlist) {
+        snprintf(mbuf, sizeof mbuf, "%s", mlist);
+        for (char *tok = strtok(mbuf, ", "); tok; tok = strtok(NULL, ", ")) {
+            int known = 0;
+            for (int t = 0; t < TM_MANEUVER_COUNT; t++)
+                known |= !strcmp(tok, tm_maneuver_name((tm_maneuver_type)t));
+            if (nman == MAXM || !known) {
+                char list[256] = "";
+                for (int t = 0; t < TM_MANEUVER_COUNT; t++)
+                    snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", t ? ", " : "",
+                             tm_maneuver_name((tm_maneuver_type)t));
+                return tm_error_set(err, TM_EINVAL, "%s: [study] maneuvers = '%s' is not valid: "
+                                    "list up to %d of %s (those the vehicle model does)",
+                                    where, mlist, MAXM, list);
+            }
+            names[nman++] = tok;
+        }
+    }
+    if (nman == 0) {
+        tm_status s = tm_trial_setup_create(vs->cfg, &vs->setups[0], &e);
+        if (s != TM_OK)
+            return tm_error_set(err, s, "%s", e.message);
+        vs->n_setups = 1;
+        return TM_OK;
+    }
+    for (size_t i = 0; i < nman; i++) {
+        if (tm_config_set_value(vs->cfg, "maneuver", "type", names[i], where) != TM_OK)
+            return tm_error_set(err, TM_ENOMEM, "out of memory");
+        tm_status s = tm_trial_setup_create(vs->cfg, &vs->setups[i], &e);
+        if (s != TM_OK)
+            return tm_error_set(err, s, "%s (manoeuvre %s)", e.message, names[i]);
+        vs->n_setups++;
+    }
+    return TM_OK;
+}
+
+/* Each random key must be one a trial can vary. */
+static tm_status probe_params(const tm_vstudy *vs, tm_error *err)
+{
+    tm_error e;
+    for (size_t m = 0; m < vs->n_setups && vs->np; m++) {
+        tm_trial_work *probe = NULL;
+        tm_status s = tm_trial_work_create(vs->setups[m], &probe, &e);
+        if (s != TM_OK)
+            return tm_error_set(err, s, "%s", e.message);
+        for (size_t k = 0; k < vs->np; k++)
+            if ((s = tm_trial_work_set(probe, vs->params[k].sec, vs->params[k].key,
+                                       tm_dist_mean(&vs->dists[k]), &e)) != TM_OK) {
+                const char *wh = NULL;
+                tm_config_get(vs->cfg, vs->params[k].sec, vs->params[k].key, &wh);
+                tm_trial_work_free(probe);
+                return tm_error_set(err, s, "%s: %s", wh ? wh : "", e.message);
+            }
+        tm_trial_work_free(probe);
+    }
+    return TM_OK;
+}
+
+/* Metric names: the set-up's, prefixed with the manoeuvre when there are several. */
+static tm_status name_metrics(tm_vstudy *vs, tm_error *err)
+{
+    size_t total = 0;
+    for (size_t m = 0; m < vs->n_setups; m++)
+        total += vs->n_each[m] = tm_trial_setup_metric_count(vs->setups[m]);
+    vs->mstore = calloc(total + 1, sizeof *vs->mstore);
+    vs->mnames = calloc(total + 1, sizeof *vs->mnames);
+    vs->mdefs = calloc(total + 1, sizeof *vs->mdefs);
+    if (!vs->mstore || !vs->mnames || !vs->mdefs)
+        return tm_error_set(err, TM_ENOMEM, "out of memory");
+    for (size_t m = 0; m < vs->n_setups; m++)
+        for (size_t i = 0; i < vs->n_each[m]; i++) {
+            const tm_metric_def *d = tm_trial_setup_metric(vs->setups[m], i);
+            if (vs->n_setups > 1)
+                snprintf(vs->mstore[vs->nm], sizeof vs->mstore[vs->nm], "%s.%s",
+                         maneuver_word(vs->setups[m]), d->name);
+            else
+                snprintf(vs->mstore[vs->nm], sizeof vs->mstore[vs->nm], "%s", d->name);
+            vs->mdefs[vs->nm] = d;
+            vs->mnames[vs->nm] = vs->mstore[vs->nm];
+            vs->nm++;
+        }
+    return TM_OK;
+}
+
+static tm_status copy_config(const tm_config *src, tm_config **dst)
+{
+    if (tm_config_create(dst) != TM_OK)
+        return TM_ENOMEM;
+    for (size_t i = 0; i < tm_config_count(src); i++) {
+        const char *sec, *key, *val, *wh;
+        tm_config_entry(src, i, &sec, &key, &val, &wh);
+        if (tm_config_set_value(*dst, sec, key, val, wh) != TM_OK)
+            return TM_ENOMEM;
+    }
+    return TM_OK;
+}
+
+static tm_status create(tm_vstudy *vs, const tm_config *cfg, tm_error *err)
+{
+    tm_vstudy_options *o = &vs->opts;
+    tm_status s;
+    if ((s = check_options(o, err)) != TM_OK)
+        return s;
+    vs->canon = tm_config_canonical(cfg); /* the fingerprint: the INI with its overrides */
+    vs->out_dir = strdup(o->out_dir ? o->out_dir : "study-out");
+    if (!vs->canon || !vs->out_dir || copy_config(cfg, &vs->cfg) != TM_OK)
+        return tm_error_set(err, TM_ENOMEM, "out of memory");
+    int64_t trials = o->trials;
+    int threads = o->threads, seed_set = o->seed_set;
+    double target = o->target_ci;
+    vs->seed = o->seed;
+    if ((s = read_study_section(vs, &trials, &threads, &seed_set, &target, err)) != TM_OK ||
+        (s = read_distributions(vs, err)) != TM_OK || (s = build_setups(vs, err)) != TM_OK ||
+        (s = probe_params(vs, err)) != TM_OK || (s = name_metrics(vs, err)) != TM_OK)
+        return s;
+    if (!seed_set)
+        vs->seed = tm_trial_setup_seed(vs->setups[0]);
+    vs->trials = trials > 0 ? (uint64_t)trials : 1000;
+
+    tm_study_config sc;
+    tm_study_config_init(&sc);
+    sc.seed = vs->seed;
+    sc.trials = (int64_t)vs->trials;
+    sc.threads = threads;
+    sc.n_params = vs->np;
+    sc.param_names = vs->pnames;
+    sc.param_dists = vs->dists;
+    sc.n_metrics = vs->nm;
+    sc.metric_names = vs->mnames;
+    sc.primary = tm_config_get(vs->cfg, "study", "primary", NULL);
+    sc.n_criteria = vs->ncrit;
+    sc.criteria = vs->crit;
+    sc.out_dir = vs->out_dir;
+    sc.resume = o->resume;
+    sc.target_ci = target;
+    sc.quiet = o->quiet;
+    sc.progress = o->quiet ? NULL : o->progress_stream;
+    sc.fingerprint = vs->canon;
+    sc.trial = engine_trial;
+    sc.worker_create = worker_create;
+    sc.worker_free = worker_free;
+    sc.user = vs;
+    return tm_study_create(&sc, &vs->study, err);
+}
+
+tm_status tm_vstudy_create(const tm_config *cfg, const tm_vstudy_options *opts, tm_vstudy **out,
+                           tm_error *err)
+{
+    tm_error_clear(err);
+    if (!out)
+        return tm_error_set(err, TM_EINVAL, "no place for the study (vs is NULL)");
+    *out = NULL;
+    if (!cfg)
+        return tm_error_set(err, TM_EINVAL, "no configuration (cfg is NULL)");
+    tm_vstudy *vs = calloc(1, sizeof *vs);
+    if (!vs)
+        return tm_error_set(err, TM_ENOMEM, "out of memory");
+    if (opts)
+        vs->opts = *opts;
+    else
+        tm_vstudy_options_init(&vs->opts);
+    tm_status s = create(vs, cfg, err);
+    vs->opts.out_dir = NULL; /* copied into vs->out_dir: the caller's string may go */
+    if (s != TM_OK) {
+        tm_vstudy_free(vs);
+        return s;
+    }
+    *out = vs;
+    return TM_OK;
+}
+
+/* ------------------------------------------------------------------ run */
+
+tm_status tm_vstudy_run(tm_vstudy *vs, tm_study_progress_fn progress, void *user,
+                        tm_study_result *result, tm_error *err)
+{
+    tm_error_clear(err);
+    tm_study_result dummy;
+    if (!result)
+        result = &dummy;
+    memset(result, 0, sizeof *result);
+    if (!vs)
+        return tm_error_set(err, TM_EINVAL, "no study (NULL)");
+    if (vs->ran)
+        return tm_error_set(err, TM_EINVAL, "this study has already been run (create a new one)");
+    vs->study->on_progress = progress;
+    vs->study->progress_user = user;
+    vs->ran = 1;
+    vs->run_status = tm_study_run(vs->study, result, err);
+    vs->done = vs->run_status == TM_OK ? result->trials : 0;
+    return vs->run_status;
+}
+
+void tm_vstudy_cancel(tm_vstudy *vs)
+{
+    if (vs)
+        tm_study_cancel(vs->study);
+}
+
+/* ------------------------------------------------------------------ accessors */
+
+uint64_t tm_vstudy_seed(const tm_vstudy *vs) { return vs ? vs->seed : 0; }
+uint64_t tm_vstudy_trials(const tm_vstudy *vs) { return vs ? vs->trials : 0; }
+const char *tm_vstudy_out_dir(const tm_vstudy *vs) { return vs ? vs->out_dir : NULL; }
+uint64_t tm_vstudy_trajectories(const tm_vstudy *vs) { return vs ? vs->trajectories : 0; }
+size_t tm_vstudy_maneuver_count(const tm_vstudy *vs) { return vs ? vs->n_setups : 0; }
+size_t tm_vstudy_param_count(const tm_vstudy *vs) { return vs ? vs->np : 0; }
+size_t tm_vstudy_metric_count(const tm_vstudy *vs) { return vs ? vs->nm : 0; }
+
+const tm_trial_setup *tm_vstudy_setup(const tm_vstudy *vs, size_t m)
+{
+    return vs && m < vs->n_setups ? vs->setups[m] : NULL;
+}
+
+const char *tm_vstudy_param_name(const tm_vstudy *vs, size_t j)
+{
+    return vs && j < vs->np ? vs->pnames[j] : NULL;
+}
+
+const tm_dist *tm_vstudy_param_dist(const tm_vstudy *vs, size_t j)
+{
+    return vs && j < vs->np ? &vs->dists[j] : NULL;
+}
+
+const char *tm_vstudy_metric_name(const tm_vstudy *vs, size_t j)
+{
+    return vs && j < vs->nm ? vs->mnames[j] : NULL;
+}
+
+const tm_metric_def *tm_vstudy_metric_def(const tm_vstudy *vs, size_t j)
+{
+    return vs && j < vs->nm ? vs->mdefs[j] : NULL;
+}
+
+size_t tm_vstudy_metric_index(const tm_vstudy *vs, const char *name)
+{
+    for (size_t j = 0; vs && name && j < vs->nm; j++)
+        if (!strcmp(vs->mnames[j], name))
+            return j;
+    return SIZE_MAX;
+}
+
+const tm_sample_stats *tm_vstudy_metric_stats(const tm_vstudy *vs, size_t j)
+{
+    return vs ? tm_study_metric_stats(vs->study, j) : NULL;
+}
+
+const tm_sample_stats *tm_vstudy_metric_stats_by_name(const tm_vstudy *vs, const char *name)
+{
+    return tm_vstudy_metric_stats(vs, tm_vstudy_metric_index(vs, name));
+}
+
+size_t tm_vstudy_criterion_count(const tm_vstudy *vs) { return vs ? vs->ncrit : 0; }
+
+const char *tm_vstudy_criterion_text(const tm_vstudy *vs, size_t k)
+{
+    return vs ? tm_study_criterion_text(vs->study, k) : NULL;
+}
+
+const tm_pass_rate *tm_vstudy_criterion_rate(const tm_vstudy *vs, size_t k)
+{
+    return vs ? tm_study_criterion_rate(vs->study, k) : NULL;
+}
+
+size_t tm_vstudy_failure_count(const tm_vstudy *vs)
+{
+    return vs ? tm_study_failure_count(vs->study) : 0;
+}
+
+const char *tm_vstudy_failure(const tm_vstudy *vs, size_t k, uint64_t *trial)
+{
+    return vs ? tm_study_failure(vs->study, k, trial) : NULL;
+}
+
+/* ------------------------------------------------------------------ replay */
+
+void tm_vstudy_replay_free(tm_vstudy_replay *rp)
+{
+    if (!rp)
+        return;
+    worker_free(NULL, rp->w);
+    free(rp->params);
+    free(rp->metrics);
+    free(rp);
+}
+
+tm_status tm_vstudy_replay_create(const tm_vstudy *vs, tm_vstudy_replay **out, tm_error *err)
+{
+    tm_error_clear(err);
+    if (!out || !vs)
+        return tm_error_set(err, TM_EINVAL, "no study or no place for the replay (NULL)");
+    *out = NULL;
+    tm_vstudy_replay *rp = calloc(1, sizeof *rp);
+    if (!rp)
+        return tm_error_set(err, TM_ENOMEM, "out of memory");
+    rp->vs = vs;
+    rp->params = calloc(vs->np + 1, sizeof *rp->params);
+    rp->metrics = calloc(vs->nm + 1, sizeof *rp->metrics);
+    tm_status s = rp->params && rp->metrics ? worker_create((void *)vs, (void **)&rp->w, err)
+                                            : tm_error_set(err, TM_ENOMEM, "out of memory");
+    if (s != TM_OK) {
+        tm_vstudy_replay_free(rp);
+        return s;
+    }
+    *out = rp;
+    return TM_OK;
+}
+
+tm_status tm_vstudy_replay_run(tm_vstudy_replay *rp, uint64_t trial, int record, tm_error *err)
+{
+    tm_error_clear(err);
+    if (!rp)
+        return tm_error_set(err, TM_EINVAL, "no replay workspace (NULL)");
+    const tm_vstudy *vs = rp->vs;
+    tm_study_draw_params(vs->dists, vs->np, vs->seed, trial, rp->params);
+    for (size_t j = 0; j < vs->nm; j++)
+        rp->metrics[j] = NAN;
+    char msg[MC_MSG_LEN] = "";
+    tm_status s = run_one(vs, rp->w, vs->seed, trial, rp->params, rp->metrics, msg, sizeof msg,
+                          record);
+    s = mc_trial_verdict(s, vs->mnames, vs->nm, rp->metrics, msg, sizeof msg);
+    rp->have = 1;
+    rp->recorded = record != 0;
+    rp->trial = trial;
+    rp->status = s;
+    return s == TM_OK ? TM_OK : tm_error_set(err, s, "%s", msg);
+}
+
+tm_status tm_vstudy_replay_status(const tm_vstudy_replay *rp, uint64_t *trial)
+{
+    if (!rp || !rp->have)
+        return TM_EINVAL;
+    if (trial)
+        *trial = rp->trial;
+    return rp->status;
+}
+
+const double *tm_vstudy_replay_params(const tm_vstudy_replay *rp, size_t *n)
+{
+    if (n)
+        *n = rp && rp->have ? rp->vs->np : 0;
+    return rp && rp->have ? rp->params : NULL;
+}
+
+double tm_vstudy_replay_metric(const tm_vstudy_replay *rp, size_t j)
+{
+    return rp && rp->have && j < rp->vs->nm ? rp->metrics[j] : NAN;
+}
+
+const tm_trial_result *tm_vstudy_replay_result(const tm_vstudy_replay *rp, size_t m)
+{
+    return rp && rp->have && m < rp->w->ran ? &rp->w->res[m] : NULL;
+}
+
+const double *tm_vstudy_replay_record(const tm_vstudy_replay *rp, size_t m, size_t *nrec)
+{
+    int ok = rp && rp->have && rp->recorded && m < rp->w->ran;
+    if (nrec)
+        *nrec = ok ? rp->w->nrec[m] : 0;
+    return ok ? rp->w->rec[m] : NULL;
+}
+
+const tm_grid *tm_vstudy_replay_road(const tm_vstudy_replay *rp)
+{
+    return rp && rp->have ? tm_trial_work_road(rp->w->w[0]) : NULL;
+}
+
+tm_status tm_vstudy_replay_write(const tm_vstudy_replay *rp, const char *dir, tm_error *err)
+{
+    tm_error_clear(err);
+    if (!rp || !rp->have || !rp->recorded || !dir)
+        return tm_error_set(err, TM_EINVAL, "no recorded replay to write (replay a trial with "
+                            "record = 1 first)");
+    const tm_vstudy *vs = rp->vs;
+    for (size_t m = 0; m < rp->w->ran; m++) {
+        if (rp->w->res[m].status != TM_OK)
+            continue; /* a failed manoeuvre has no trajectory */
+        char path[4096];
+        if (vs->n_setups > 1)
+            snprintf(path, sizeof path, "%s/trajectory_%s_%llu.csv", dir,
+                     maneuver_word(vs->setups[m]), (unsigned long long)rp->trial);
+        else
+            snprintf(path, sizeof path, "%s/trajectory_%llu.csv", dir, (unsigned long long)rp->trial);
+        tm_status s = tm_trial_write_trajectory(vs->setups[m], path, rp->w->rec[m], rp->w->nrec[m], err);
+        if (s != TM_OK)
+            return s;
+    }
+    return TM_OK;
+}
+
+tm_status tm_vstudy_write_trajectories(const tm_vstudy *vs, tm_vstudy_replay *rp, tm_error *err)
+{
+    tm_error_clear(err);
+    if (!vs || !vs->ran || vs->run_status != TM_OK)
+        return tm_error_set(err, TM_EINVAL, "the study has not completed a run: no trajectories "
+                            "to write");
+    if (tm_mpi_rank() != 0)
+        return TM_OK;
+    uint64_t n = vs->trajectories < vs->done ? vs->trajectories : vs->done;
+    if (n == 0)
+        return TM_OK;
+    tm_vstudy_replay *own = NULL;
+    tm_status s;
+    if (!rp && (s = tm_vstudy_replay_create(vs, &own, err)) != TM_OK)
+        return s;
+    tm_vstudy_replay *use = rp ? rp : own;
+    tm_status first = TM_OK;
+    tm_error e;
+    for (uint64_t i = n; i-- > 0;) {
+        tm_vstudy_replay_run(use, i, 1, NULL); /* a failed manoeuvre has no trajectory */
+        if ((s = tm_vstudy_replay_write(use, vs->out_dir, &e)) != TM_OK && first == TM_OK) {
+            first = s;
+            if (err)
+                *err = e;
+        }
+    }
+    tm_vstudy_replay_free(own);
+    return first;
+}
