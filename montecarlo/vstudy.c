@@ -503,21 +503,19 @@ tm_status tm_vstudy_create(const tm_config *cfg, const tm_vstudy_options *opts, 
 tm_status tm_vstudy_run(tm_vstudy *vs, tm_study_progress_fn progress, void *user,
                         tm_study_result *result, tm_error *err)
 {
-    tm_error_clear(err);
-    tm_study_result dummy;
-    if (!result)
-        result = &dummy;
-    memset(result, 0, sizeof *result);
     if (!vs)
         return tm_error_set(err, TM_EINVAL, "no study (NULL)");
-    if (vs->ran)
-        return tm_error_set(err, TM_EINVAL, "this study has already been run (create a new one)");
+    tm_study_result local;
+    tm_study_result *res = result ? result : &local;
     vs->study->on_progress = progress;
     vs->study->progress_user = user;
-    vs->ran = 1;
-    vs->run_status = tm_study_run(vs->study, result, err);
-    vs->done = vs->run_status == TM_OK ? result->trials : 0;
-    return vs->run_status;
+    tm_status s = tm_study_run(vs->study, res, err); /* refuses a second run */
+    if (!vs->ran) {
+        vs->ran = 1;
+        vs->run_status = s;
+        vs->done = s == TM_OK ? res->trials : 0;
+    }
+    return s;
 }
 
 void tm_vstudy_cancel(tm_vstudy *vs)

@@ -63,32 +63,9 @@ static char *file_in(const char *dir, const char *name)
     return tu_slurp(p);
 }
 
-/* summary.json without the lines that describe the run (wall_s, threads, ranks). */
-static char *summary_core(const char *dir)
-{
-    char *s = file_in(dir, "summary.json");
-    if (!s)
-        fail_msg("%s/summary.json missing", dir);
-    char *out = malloc(strlen(s) + 1), *w = out;
-    for (char *line = s; *line;) {
-        char *nl = strchr(line, '\n');
-        size_t n = nl ? (size_t)(nl - line + 1) : strlen(line);
-        if (!(strstr(line, "\"wall_s\"") && strstr(line, "\"wall_s\"") < line + n) &&
-            !(strstr(line, "\"threads\"") && strstr(line, "\"threads\"") < line + n) &&
-            !(strstr(line, "\"ranks\"") && strstr(line, "\"ranks\"") < line + n)) {
-            memcpy(w, line, n);
-            w += n;
-        }
-        line += n;
-    }
-    *w = '\0';
-    free(s);
-    return out;
-}
-
 static void assert_same_summary(const char *a, const char *b)
 {
-    char *x = summary_core(a), *y = summary_core(b);
+    char *x = tu_summary_core("%s", a), *y = tu_summary_core("%s", b);
     if (strcmp(x, y) != 0)
         fail_msg("summary.json differs between %s and %s:\n%s\n----\n%s", a, b, x, y);
     free(x);
@@ -692,7 +669,7 @@ static void test_threads_identical(void **state)
     opts(&o, d9, sizeof d9, "t9", 400, 1, 1.8);
     o.seed = 8;
     run_ok(&o, &r1);
-    char *x = summary_core(d1), *y = summary_core(d9);
+    char *x = tu_summary_core("%s", d1), *y = tu_summary_core("%s", d9);
     assert_true(strcmp(x, y) != 0);
     free(x);
     free(y);
@@ -804,10 +781,10 @@ static void test_resume_simulated(void **state)
     /* resuming a finished study changes nothing */
     opts(&o, full, sizeof full, "full", 300, 1, 1.8);
     o.resume = 1;
-    char *before = summary_core(full);
+    char *before = tu_summary_core("%s", full);
     run_ok(&o, &rr);
     assert_int_equal(rr.resumed, 300);
-    char *after = summary_core(full);
+    char *after = tu_summary_core("%s", full);
     assert_string_equal(before, after);
     free(before);
     free(after);

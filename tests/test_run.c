@@ -23,24 +23,6 @@ static int teardown(void **state)
     return 0;
 }
 
-/* summary.json without the lines that may differ (wall_s, threads, ranks) */
-static char *summary_core(const char *sub)
-{
-    char p[512];
-    snprintf(p, sizeof p, "%s/%s/summary.json", dir, sub);
-    char *s = tu_slurp(p);
-    if (!s)
-        fail_msg("no %s", p);
-    char *out = malloc(strlen(s) + 1), *o = out;
-    for (char *line = strtok(s, "\n"); line; line = strtok(NULL, "\n")) {
-        if (strstr(line, "\"wall_s\"") || strstr(line, "\"threads\"") || strstr(line, "\"ranks\""))
-            continue;
-        o += sprintf(o, "%s\n", line);
-    }
-    free(s);
-    return out;
-}
-
 static const char *mpirun(void)
 {
     /* LeakSanitizer reports OpenMPI's own allocations in a sanitizer build: not ours */
@@ -56,7 +38,7 @@ static void test_identical_across_threads_and_ranks(void **state)
     assert_int_equal(tu_system("%s/terramc run %s --threads 2 --out '%s/t2'", tu_build(), ini, dir), 0);
     assert_int_equal(tu_system("%s -np 1 %s/terramc run %s --threads 1 --out '%s/m1' >/dev/null 2>&1", mpirun(), tu_build(), ini, dir), 0);
     assert_int_equal(tu_system("%s -np 2 %s/terramc run %s --threads 1 --out '%s/m2' >/dev/null 2>&1", mpirun(), tu_build(), ini, dir), 0);
-    char *a = summary_core("t1"), *b = summary_core("t2"), *c = summary_core("m1"), *d = summary_core("m2");
+    char *a = tu_summary_core("%s/t1", dir), *b = tu_summary_core("%s/t2", dir), *c = tu_summary_core("%s/m1", dir), *d = tu_summary_core("%s/m2", dir);
     assert_string_equal(a, b);
     assert_string_equal(a, c);
     assert_string_equal(a, d);
@@ -98,7 +80,7 @@ static void test_resume_after_kill(void **state)
     print_message("killed after %zu complete trial rows\n", lines ? lines - 1 : 0);
     free(t);
     assert_int_equal(tu_system("%s/terramc run %s --out '%s/part' --resume", tu_build(), ini, dir), 0);
-    char *a = summary_core("full"), *b = summary_core("part");
+    char *a = tu_summary_core("%s/full", dir), *b = tu_summary_core("%s/part", dir);
     assert_string_equal(a, b);
     free(a);
     free(b);
@@ -119,7 +101,7 @@ static void test_failure_isolation(void **state)
     assert_non_null(f);
     assert_non_null(strstr(f, "did not finish"));
     free(f);
-    char *s = summary_core("fail");
+    char *s = tu_summary_core("%s/fail", dir);
     assert_non_null(strstr(s, "\"failed\":"));
     assert_null(strstr(s, "\"failed\":\t0,"));
     free(s);

@@ -61,26 +61,6 @@ static tm_vstudy *make(const char *sub, int64_t trials, int resume)
     return vs;
 }
 
-/* summary.json without the lines that describe the run (wall_s, threads, ranks). */
-static char *summary_core(const char *sub)
-{
-    char p[512];
-    snprintf(p, sizeof p, "%s/%s/summary.json", dir, sub);
-    char *s = tu_slurp(p);
-    if (!s)
-        fail_msg("no %s", p);
-    size_t k = 0;
-    for (char *line = strtok(s, "\n"); line; line = strtok(NULL, "\n"))
-        if (!strstr(line, "\"wall_s\"") && !strstr(line, "\"threads\"") && !strstr(line, "\"ranks\"")) {
-            size_t n = strlen(line);
-            memmove(s + k, line, n); /* k <= line - s: the kept text only moves left */
-            k += n;
-            s[k++] = '\n';
-        }
-    s[k] = '\0';
-    return s;
-}
-
 static void test_summary_equals_cli(void **state)
 {
     (void)state;
@@ -94,7 +74,7 @@ static void test_summary_equals_cli(void **state)
     assert_int_equal(tu_system("%s/terramc run examples/tractor_straight_B.ini --set '%s' --set '%s' "
                                "--trials 8 --threads 2 --quiet --no-figures --out '%s/cli'",
                                tu_build(), SETS[0], SETS[1], dir), 0);
-    char *a = summary_core("api"), *b = summary_core("cli");
+    char *a = tu_summary_core("%s/api", dir), *b = tu_summary_core("%s/cli", dir);
     assert_string_equal(a, b);
     free(a);
     free(b);
@@ -266,7 +246,7 @@ static void test_cancel_then_resume(void **state)
     assert_int_equal(res.resumed, lines - 1);
     assert_int_equal(res.trials, 24);
     tm_vstudy_free(vs);
-    char *a = summary_core("whole"), *b = summary_core("part");
+    char *a = tu_summary_core("%s/whole", dir), *b = tu_summary_core("%s/part", dir);
     assert_string_equal(a, b);
     free(a);
     free(b);

@@ -113,4 +113,33 @@ static inline char *tu_slurp_in(const char *dir, const char *name)
     return tu_slurp(p);
 }
 
+/** DIR/summary.json, DIR given printf-style, without the lines that describe the run
+ *  ("wall_s", "threads", "ranks"), malloc'ed; fails the test when the file is missing. */
+static inline char *tu_summary_core(const char *fmt, ...)
+{
+    char dir[900];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(dir, sizeof dir, fmt, ap);
+    va_end(ap);
+    char *s = tu_slurp_in(dir, "summary.json");
+    if (!s)
+        fail_msg("%s/summary.json missing", dir);
+    char *out = malloc(strlen(s) + 1), *w = out;
+    for (char *line = s; *line;) {
+        char *nl = strchr(line, '\n');
+        size_t n = nl ? (size_t)(nl - line + 1) : strlen(line);
+        if (!(strstr(line, "\"wall_s\"") && strstr(line, "\"wall_s\"") < line + n) &&
+            !(strstr(line, "\"threads\"") && strstr(line, "\"threads\"") < line + n) &&
+            !(strstr(line, "\"ranks\"") && strstr(line, "\"ranks\"") < line + n)) {
+            memcpy(w, line, n);
+            w += n;
+        }
+        line += n;
+    }
+    *w = '\0';
+    free(s);
+    return out;
+}
+
 #endif
