@@ -74,10 +74,27 @@ struct tm_vstudy_replay {
     double *params, *metrics;
 };
 
-/* The INI word of a set-up's manoeuvre (the only place that looks at its representation). */
+/* The manoeuvres' representation is looked at only here: the INI word of a set-up's
+ * manoeuvre, whether a word names one, and the list of them (for a message). */
 static const char *maneuver_word(const tm_trial_setup *s)
 {
     return tm_maneuver_name(tm_trial_setup_maneuver(s)->type);
+}
+
+static int maneuver_known(const char *word)
+{
+    for (int t = 0; t < TM_MANEUVER_COUNT; t++)
+        if (!strcmp(word, tm_maneuver_name((tm_maneuver_type)t)))
+            return 1;
+    return 0;
+}
+
+static void maneuver_list(char *buf, size_t len)
+{
+    buf[0] = '\0';
+    for (int t = 0; t < TM_MANEUVER_COUNT; t++)
+        snprintf(buf + strlen(buf), len - strlen(buf), "%s%s", t ? ", " : "",
+                 tm_maneuver_name((tm_maneuver_type)t));
 }
 
 void tm_vstudy_options_init(tm_vstudy_options *o)
@@ -329,15 +346,11 @@ static tm_status build_setups(tm_vstudy *vs, tm_error *err)
     tm_error e;
     if (mlist) {
         snprintf(mbuf, sizeof mbuf, "%s", mlist);
-        for (char *tok = strtok(mbuf, ", "); tok; tok = strtok(NULL, ", ")) {
-            int known = 0;
-            for (int t = 0; t < TM_MANEUVER_COUNT; t++)
-                known |= !strcmp(tok, tm_maneuver_name((tm_maneuver_type)t));
-            if (nman == MAXM || !known) {
-                char list[256] = "";
-                for (int t = 0; t < TM_MANEUVER_COUNT; t++)
-                    snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", t ? ", " : "",
-                             tm_maneuver_name((tm_maneuver_type)t));
+        char *save = NULL;
+        for (char *tok = strtok_r(mbuf, ", ", &save); tok; tok = strtok_r(NULL, ", ", &save)) {
+            if (nman == MAXM || !maneuver_known(tok)) {
+                char list[256];
+                maneuver_list(list, sizeof list);
                 return tm_error_set(err, TM_EINVAL, "%s: [study] maneuvers = '%s' is not valid: "
                                     "list up to %d of %s (those the vehicle model does)",
                                     where, mlist, MAXM, list);
