@@ -5,10 +5,7 @@
  * it, reports and draws the figures (output/: trial 0's road, the study's histograms).
  */
 #include "cli.h"
-
 #include "terramc/output.h"
-
-#include "terramc/montecarlo.h"
 #include "terramc/study.h"
 
 #include <getopt.h>
@@ -51,18 +48,12 @@ enum { OPT_TRIALS = 256, OPT_THREADS, OPT_SEED, OPT_SET, OPT_OUT, OPT_RESUME, OP
        OPT_QUIET, OPT_HELP, OPT_NOFIG, OPT_FIGSIZE };
 
 static const struct option run_options[] = {
-    {"trials", required_argument, NULL, OPT_TRIALS},
-    {"threads", required_argument, NULL, OPT_THREADS},
-    {"seed", required_argument, NULL, OPT_SEED},
-    {"set", required_argument, NULL, OPT_SET},
-    {"out", required_argument, NULL, OPT_OUT},
-    {"resume", no_argument, NULL, OPT_RESUME},
-    {"target-ci", required_argument, NULL, OPT_TARGET},
-    {"quiet", no_argument, NULL, OPT_QUIET},
-    {"help", no_argument, NULL, OPT_HELP},
-    {"no-figures", no_argument, NULL, OPT_NOFIG},
-    {"fig-size", required_argument, NULL, OPT_FIGSIZE},
-    {NULL, 0, NULL, 0}
+    {"trials", required_argument, NULL, OPT_TRIALS}, {"threads", required_argument, NULL, OPT_THREADS},
+    {"seed", required_argument, NULL, OPT_SEED},     {"set", required_argument, NULL, OPT_SET},
+    {"out", required_argument, NULL, OPT_OUT},       {"resume", no_argument, NULL, OPT_RESUME},
+    {"target-ci", required_argument, NULL, OPT_TARGET}, {"quiet", no_argument, NULL, OPT_QUIET},
+    {"help", no_argument, NULL, OPT_HELP},           {"no-figures", no_argument, NULL, OPT_NOFIG},
+    {"fig-size", required_argument, NULL, OPT_FIGSIZE}, {NULL, 0, NULL, 0}
 };
 
 static const char *CMD = "run";
