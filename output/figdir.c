@@ -5,6 +5,7 @@
  * and the helpers the trial figures (trialfig.c) and study figures (studyfig.c) share.
  */
 #include "figdir_internal.h"
+#include "terramc/vehicle.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -289,19 +290,6 @@ double fd_marked_line(const traj *tr, double offset_front_m)
 
 const char *fd_maneuver_title(const char *m)
 {
-    if (!strcmp(m, "straight"))
-        return "straight-line test";
-    if (!strcmp(m, "turn_front"))
-        return "turning test, front-wheel steering";
-    if (!strcmp(m, "turn_articulated"))
-        return "turning test, articulated steering";
-    if (!strcmp(m, "unilateral"))
-        return "unilateral steering (inner side braked)";
-    if (!strcmp(m, "pivot"))
-        return "pivot steering (sides counter-rotating)";
-    if (!strcmp(m, "differential"))
-        return "differential steering";
-    if (!strcmp(m, "ramp_steer"))
-        return "ramp steer";
-    return m;
+    const tm_maneuver_ops *o = tm_maneuver_find(m);
+    return o ? o->title : m;
 }

@@ -271,6 +271,50 @@ static tm_status trial_series(const char *dir, const char *subtitle, int w, int 
     return st;
 }
 
+/* A figure the manoeuvre declares: trajectory column y against column x (its samples in
+ * time order, as markers joined by a line). */
+static tm_status trial_xy(const char *dir, const tm_plot_def *pd, const char *subtitle, int w, int h,
+                          int *written, tm_error *err)
+{
+    char p[4096];
+    snprintf(p, sizeof p, "%s/trajectory.csv", dir);
+    table t;
+    tm_status st = fd_table_read(p, &t, err);
+    if (st != TM_OK)
+        return st;
+    int cx = fd_table_col(&t, pd->x), cy = fd_table_col(&t, pd->y);
+    double *xv = cx >= 0 ? fd_column(&t, cx) : NULL, *yv = cy >= 0 ? fd_column(&t, cy) : NULL;
+    tm_fig *fig = NULL;
+    double xlo = INFINITY, xhi = -INFINITY, ylo = INFINITY, yhi = -INFINITY;
+    size_t n = 0;
+    for (size_t i = 0; xv && yv && i < t.nrow; i++)
+        if (isfinite(xv[i]) && isfinite(yv[i])) {
+            xv[n] = xv[i];
+            yv[n] = yv[i];
+            xlo = fmin(xlo, xv[n]);
+            xhi = fmax(xhi, xv[n]);
+            ylo = fmin(ylo, yv[n]);
+            yhi = fmax(yhi, yv[n]);
+            n++;
+        }
+    if (n >= 2 && xhi > xlo) {
+        double ys = yhi - ylo > 0 ? yhi - ylo : fmax(fabs(yhi), 1.0);
+        TRY(tm_fig_create(w, h, &fig, err));
+        TRY(tm_fig_title(fig, pd->title, subtitle, err));
+        TRY(tm_fig_axis(fig, TM_AXIS_X, TM_SCALE_LINEAR, xlo, xhi, pd->x_label, 1.0, err));
+        TRY(tm_fig_axis(fig, TM_AXIS_Y, TM_SCALE_LINEAR, ylo - 0.08 * ys, yhi + 0.08 * ys, pd->y_label, 1.0, err));
+        tm_style ls = tm_style_line(tm_palette(0), 2.5);
+        TRY(tm_fig_line(fig, xv, yv, n, &ls, NULL, err));
+        TRY(fd_save(fig, dir, pd->file, written, err));
+    }
+out:
+    tm_fig_free(fig);
+    free(xv);
+    free(yv);
+    fd_table_free(&t);
+    return st;
+}
+
 static tm_status trial_impl(const char *dir, int width, int height, int *written, tm_fig **keep,
                             tm_error *err)
 {
@@ -291,7 +335,8 @@ static tm_status trial_impl(const char *dir, int width, int height, int *written
     const cJSON *met = cJSON_GetObjectItemCaseSensitive(j, "metrics");
     const char *man = cJSON_IsString(jm) ? jm->valuestring : "straight";
     int straight = !strcmp(man, "straight");
-    int turning = !straight && strcmp(man, "ramp_steer") != 0;
+    const tm_maneuver_ops *mo = tm_maneuver_find(man);
+    int turning = mo && (mo->flags & TM_MAN_CIRCLES);
     char sub[256];
     snprintf(sub, sizeof sub, "%s, %s, seed %.0f", cJSON_IsString(jv) ? jv->valuestring : "vehicle",
              fd_maneuver_title(man), fd_json_num(j, "seed"));
@@ -303,6 +348,8 @@ static tm_status trial_impl(const char *dir, int width, int height, int *written
                            sub, width, height, written, err));
     if (!keep)
         TRY(trial_series(dir, sub, width, height, written, err));
+    for (size_t k = 0; !keep && mo && k < mo->n_plots; k++)
+        TRY(trial_xy(dir, &mo->plots[k], sub, width, height, written, err));
 out:
     fd_traj_free(&tr);
     cJSON_Delete(j);

@@ -611,6 +611,7 @@ static tm_status ack_command(const void *vp, const tm_drive_request *req, tm_com
             return tm_error_set(err, TM_EINVAL, "[maneuver] sw_angle_deg = %g deg: the steering linkage does not close",
                                 req->sw_angle / DEG);
         double mean = 0.5 * (delta[0] + delta[1]);
+        cmd->kin_wheel_angle = mean;
         cmd->kin_radius = p->wheelbase / tan(fabs(mean));
         cmd->kin_yaw_rate = d * req->speed / cmd->kin_radius;
         return TM_OK;

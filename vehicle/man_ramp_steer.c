@@ -161,6 +161,7 @@ static void ramp_compute(const void *vp, const tm_trial_samples *s, tm_metric_si
 
 const tm_maneuver_ops tm_man_ramp_steer = {
     "ramp_steer",
+    "ramp steer",
     "front steering: the steering wheel ramps to sw_angle, holds and ramps back",
     TM_MODE_STEERING_WHEEL,
     0,
@@ -179,4 +180,6 @@ const tm_maneuver_ops tm_man_ramp_steer = {
     STUDY,
     NULL,
     ramp_compute,
+    NULL, 0, NULL, /* no columns of its own */
+    NULL, 0,       /* no figures of its own */
 };

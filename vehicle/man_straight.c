@@ -136,6 +136,7 @@ static void straight_compute(const void *vp, const tm_trial_samples *s, tm_metri
 
 const tm_maneuver_ops tm_man_straight = {
     "straight",
+    "straight-line test",
     "straight-line offset test: drive `distance` along the marked line",
     TM_MODE_STRAIGHT,
     0,
@@ -154,4 +155,6 @@ const tm_maneuver_ops tm_man_straight = {
     STUDY,
     NULL,
     straight_compute,
+    NULL, 0, NULL, /* no columns of its own */
+    NULL, 0,       /* no figures of its own */
 };

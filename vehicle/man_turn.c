@@ -248,21 +248,21 @@ static void turn_compute(const void *vp, const tm_trial_samples *s, tm_metric_si
     }
 }
 
-#define TURN_OPS(var, name, desc, mode, init)                                                       \
-    const tm_maneuver_ops var = {name, desc, mode, TM_MAN_CIRCLES, sizeof(turn_params), KEYS,      \
-                                 sizeof KEYS / sizeof KEYS[0], TEXT_KEYS, init, turn_configure,    \
-                                 turn_request, NULL, turn_start, turn_stop, METRICS,               \
-                                 sizeof METRICS / sizeof METRICS[0], STUDY, turn_in_study,         \
-                                 turn_compute}
+#define TURN_OPS(var, name, title, desc, mode, init)                                                \
+    const tm_maneuver_ops var = {name, title, desc, mode, TM_MAN_CIRCLES, sizeof(turn_params),     \
+                                 KEYS, sizeof KEYS / sizeof KEYS[0], TEXT_KEYS, init,              \
+                                 turn_configure, turn_request, NULL, turn_start, turn_stop,        \
+                                 METRICS, sizeof METRICS / sizeof METRICS[0], STUDY,               \
+                                 turn_in_study, turn_compute, NULL, 0, NULL, NULL, 0}
 
-TURN_OPS(tm_man_turn_front, "turn_front", "turning test with the front wheels at their largest angle",
-         TM_MODE_FRONT_MAX, front_defaults);
-TURN_OPS(tm_man_turn_articulated, "turn_articulated",
+TURN_OPS(tm_man_turn_front, "turn_front", "turning test, front-wheel steering",
+         "turning test with the front wheels at their largest angle", TM_MODE_FRONT_MAX, front_defaults);
+TURN_OPS(tm_man_turn_articulated, "turn_articulated", "turning test, articulated steering",
          "turning test with the front wheels and the articulation at their largest angles",
          TM_MODE_ARTICULATED_MAX, artic_defaults);
-TURN_OPS(tm_man_unilateral, "unilateral", "skid steering with the inner side braked", TM_MODE_SIDE_RATIO,
-         uni_defaults);
-TURN_OPS(tm_man_pivot, "pivot", "skid steering with the sides counter-rotating", TM_MODE_SIDE_RATIO,
-         pivot_defaults);
-TURN_OPS(tm_man_differential, "differential", "skid steering at the inner / outer speed ratio speed_ratio",
-         TM_MODE_SIDE_RATIO, diff_defaults);
+TURN_OPS(tm_man_unilateral, "unilateral", "unilateral steering (inner side braked)",
+         "skid steering with the inner side braked", TM_MODE_SIDE_RATIO, uni_defaults);
+TURN_OPS(tm_man_pivot, "pivot", "pivot steering (sides counter-rotating)",
+         "skid steering with the sides counter-rotating", TM_MODE_SIDE_RATIO, pivot_defaults);
+TURN_OPS(tm_man_differential, "differential", "differential steering",
+         "skid steering at the inner / outer speed ratio speed_ratio", TM_MODE_SIDE_RATIO, diff_defaults);

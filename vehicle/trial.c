@@ -341,7 +341,7 @@ static void parse_maneuver(parse_ctx *pc, tm_trial_setup *s)
         pc->st = tm_error_set(pc->err, TM_EINVAL, "%s: [maneuver] type = '%s' is not valid: use one of %s", where, type, list);
         return;
     }
-    if (s->man->params_size > sizeof s->man_params) {
+    if (s->man->params_size > sizeof s->man_params || s->man->n_columns > TM_MAN_COLUMNS_MAX) {
         pc->st = tm_error_set(pc->err, TM_EINTERNAL, "manoeuvre %s: parameter block too large", s->man->name);
         return;
     }
@@ -872,13 +872,19 @@ const tm_channel_def *tm_traj_channel(size_t i)
     return i < TM_TRAJ_COLUMNS ? &TRAJ[i].def : NULL;
 }
 
-size_t tm_trial_setup_ncolumns(const tm_trial_setup *s) { return TM_TRAJ_COLUMNS + s->n_extra; }
+size_t tm_trial_setup_ncolumns(const tm_trial_setup *s)
+{
+    return TM_TRAJ_COLUMNS + s->n_extra + s->man->n_columns;
+}
 
 const tm_channel_def *tm_trial_setup_channel(const tm_trial_setup *s, size_t i)
 {
     if (i < TM_TRAJ_COLUMNS)
         return &TRAJ[i].def;
-    return i < TM_TRAJ_COLUMNS + s->n_extra ? &s->extra[i - TM_TRAJ_COLUMNS] : NULL;
+    if (i < TM_TRAJ_COLUMNS + s->n_extra)
+        return &s->extra[i - TM_TRAJ_COLUMNS];
+    i -= TM_TRAJ_COLUMNS + s->n_extra;
+    return i < s->man->n_columns ? &s->man->columns[i] : NULL;
 }
 
 long tm_trial_setup_column_index(const tm_trial_setup *s, const char *name)
@@ -1055,11 +1061,13 @@ tm_status tm_trial_run(const tm_trial_setup *s, tm_trial_work *w, uint64_t seed,
             break;
         }
         if (record && full) {
-            double row[TM_TRAJ_COLUMNS + TM_EXTRA_MAX];
+            double row[TM_TRAJ_COLUMNS + TM_EXTRA_MAX + TM_MAN_COLUMNS_MAX];
             row[0] = t;
             for (size_t c = 1; c < TM_TRAJ_COLUMNS; c++)
                 row[c] = *(const double *)((const char *)&o + TRAJ[c].offset);
             memcpy(row + TM_TRAJ_COLUMNS, o.extra, s->n_extra * sizeof *row);
+            if (s->man->n_columns)
+                s->man->column_values(w->man_params, &w->env, t, &o, row + TM_TRAJ_COLUMNS + s->n_extra);
             if (record_row(record, nrec, row, ncol) != 0) {
                 r->status = TM_ENOMEM;
                 snprintf(r->message, sizeof r->message, "out of memory for the trajectory");

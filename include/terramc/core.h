@@ -1,5 +1,6 @@
 /*
- * terramc/core.h — status codes, error details and counter-based random streams.
+ * terramc/core.h — status codes, error details, counter-based random streams, atomic output
+ * files and the INI configuration reader: what every module and every command uses.
  *
  * Every terramc module reports failure through a tm_status value; tm_strerror() names it.
  * Functions that can fail with a reason a user should read also fill a tm_error (when the
@@ -18,6 +19,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -96,6 +98,53 @@ double tm_rng_uniform(tm_rng *rng);
 
 /** Uniform double in the open interval (0, 1). */
 double tm_rng_uniform_open(tm_rng *rng);
+
+/* ---------------------------------------------------------------- atomic files */
+
+/* Atomic output: write to a temporary file beside path, then rename over it. */
+typedef struct tm_atomic_file {
+    FILE *fp;          /**< stream to write to */
+    char tmp[4096];    /**< temporary path */
+    char path[4096];   /**< final path */
+} tm_atomic_file;
+
+/** Open a temporary file in path's directory. TM_EIO with the reason when impossible. */
+tm_status tm_atomic_open(tm_atomic_file *f, const char *path, tm_error *err);
+/** Flush, fsync, close and rename to the final path; on failure the temp file is removed. */
+tm_status tm_atomic_commit(tm_atomic_file *f, tm_error *err);
+/** Close and remove the temp file; the final path is untouched. */
+void tm_atomic_abort(tm_atomic_file *f);
+
+/* ---------------------------------------------------------------- configuration (INI) */
+
+/**
+ * An INI configuration: ordered (section, key, value) entries with the file and line each
+ * came from, read with inih. A key `file` in [vehicle] includes a vehicle file (path
+ * relative to the including file) whose entries come first, so the main file's [vehicle]
+ * keys override it. Later duplicates override earlier ones.
+ */
+typedef struct tm_config tm_config;
+
+tm_status tm_config_load(const char *path, tm_config **cfg, tm_error *err);
+/** An empty configuration (for building one in code). */
+tm_status tm_config_create(tm_config **cfg);
+void tm_config_free(tm_config *cfg);
+/** Apply "section.key=value" (as --set does); the origin is recorded as "--set". */
+tm_status tm_config_set(tm_config *cfg, const char *assignment, tm_error *err);
+/** Override section.key with value, recording where it came from (e.g. the original
+ *  "file:line" when a Monte Carlo distribution is replaced by its mean). */
+tm_status tm_config_set_value(tm_config *cfg, const char *section, const char *key,
+                              const char *value, const char *where);
+/** Value of section.key or NULL; *where (optional) receives "file:line". */
+const char *tm_config_get(const tm_config *cfg, const char *section, const char *key,
+                          const char **where);
+/** Number of entries and entry i (for iteration and the canonical text). */
+size_t tm_config_count(const tm_config *cfg);
+void tm_config_entry(const tm_config *cfg, size_t i, const char **section, const char **key,
+                     const char **value, const char **where);
+/** Canonical text of the configuration ("[section]\nkey = value\n" in a fixed order, after
+ *  overrides): the fingerprint of a study. Caller frees. */
+char *tm_config_canonical(const tm_config *cfg);
 
 #ifdef __cplusplus
 }

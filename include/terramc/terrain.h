@@ -305,19 +305,6 @@ tm_status tm_profile_read_csv(const char *path, const char *xcol, const char *zc
                               double dx, double **z, size_t *n, double *dx_out,
                               tm_error *err);
 
-/* Atomic output: write to a temporary file beside path, then rename over it. */
-typedef struct tm_atomic_file {
-    FILE *fp;          /**< stream to write to */
-    char tmp[4096];    /**< temporary path */
-    char path[4096];   /**< final path */
-} tm_atomic_file;
-
-/** Open a temporary file in path's directory. TM_EIO with the reason when impossible. */
-tm_status tm_atomic_open(tm_atomic_file *f, const char *path, tm_error *err);
-/** Flush, fsync, close and rename to the final path; on failure the temp file is removed. */
-tm_status tm_atomic_commit(tm_atomic_file *f, tm_error *err);
-/** Close and remove the temp file; the final path is untouched. */
-void tm_atomic_abort(tm_atomic_file *f);
 
 /* ================================================================ meshes (issue #5) */
 /*

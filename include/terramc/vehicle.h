@@ -30,37 +30,6 @@
 extern "C" {
 #endif
 
-/* ================================================================ configuration (INI) */
-
-/**
- * An INI configuration: ordered (section, key, value) entries with the file and line each
- * came from, read with inih. A key `file` in [vehicle] includes a vehicle file (path
- * relative to the including file) whose entries come first, so the main file's [vehicle]
- * keys override it. Later duplicates override earlier ones.
- */
-typedef struct tm_config tm_config;
-
-tm_status tm_config_load(const char *path, tm_config **cfg, tm_error *err);
-/** An empty configuration (for building one in code). */
-tm_status tm_config_create(tm_config **cfg);
-void tm_config_free(tm_config *cfg);
-/** Apply "section.key=value" (as --set does); the origin is recorded as "--set". */
-tm_status tm_config_set(tm_config *cfg, const char *assignment, tm_error *err);
-/** Override section.key with value, recording where it came from (e.g. the original
- *  "file:line" when a Monte Carlo distribution is replaced by its mean). */
-tm_status tm_config_set_value(tm_config *cfg, const char *section, const char *key,
-                              const char *value, const char *where);
-/** Value of section.key or NULL; *where (optional) receives "file:line". */
-const char *tm_config_get(const tm_config *cfg, const char *section, const char *key,
-                          const char **where);
-/** Number of entries and entry i (for iteration and the canonical text). */
-size_t tm_config_count(const tm_config *cfg);
-void tm_config_entry(const tm_config *cfg, size_t i, const char **section, const char **key,
-                     const char **value, const char **where);
-/** Canonical text of the configuration ("[section]\nkey = value\n" in a fixed order, after
- *  overrides): the fingerprint of a study. Caller frees. */
-char *tm_config_canonical(const tm_config *cfg);
-
 /* ================================================================ parameters */
 
 /** A named numeric parameter (of a vehicle model, a ground model or a manoeuvre), with its
@@ -218,6 +187,8 @@ typedef struct tm_command {
     double kin_radius;   /**< kinematic turning radius of the reference point at full
                               command [m] (INFINITY: straight) */
     double kin_yaw_rate; /**< kinematic yaw rate at full command [rad/s] (0: straight) */
+    double kin_wheel_angle; /**< front steering: mean road-wheel angle at full command [rad]
+                              (kin_radius = wheelbase / tan of it); 0 otherwise */
     /* speed profile (quasi-steady manoeuvres): the commanded speed rises linearly */
     double speed_rate;   /**< commanded acceleration after t_speed [m/s^2] (0: constant speed) */
     double t_speed;      /**< start of the speed ramp [s] */
@@ -404,6 +375,7 @@ typedef struct tm_start {
  */
 typedef struct tm_maneuver_ops {
     const char *name;            /**< INI word: "straight", "turn_front", ... */
+    const char *title;           /**< short title for figures: "straight-line test" */
     const char *description;     /**< one line for help texts and the docs */
     tm_drive_mode mode;          /**< what it asks of the vehicle */
     unsigned flags;              /**< TM_MAN_* bits */
@@ -441,7 +413,27 @@ typedef struct tm_maneuver_ops {
     /** Compute the metrics from the samples into the sink (tm_metric_put). */
     void (*compute)(const void *params, const struct tm_trial_samples *smp,
                     struct tm_metric_sink *out);
+    /** Trajectory columns the manoeuvre adds after the vehicle's (<= TM_MAN_COLUMNS_MAX;
+     *  NULL: none), and their values at one recorded sample. */
+    const tm_channel_def *columns;
+    size_t n_columns;
+    void (*column_values)(const void *params, const tm_env *env, double t,
+                          const tm_vehicle_out *out, double *values);
+    /** Figures of one trajectory column against another that the trial figures draw
+     *  (NULL: none). */
+    const struct tm_plot_def *plots;
+    size_t n_plots;
 } tm_maneuver_ops;
+
+/** A figure of trajectory column y against column x (tm_maneuver_ops.plots). */
+typedef struct tm_plot_def {
+    const char *file;     /**< PNG name in the trial directory */
+    const char *title;
+    const char *x, *y;    /**< trajectory column names */
+    const char *x_label, *y_label; /**< axis labels with units */
+} tm_plot_def;
+
+#define TM_MAN_COLUMNS_MAX 8
 
 /** tm_maneuver_ops.flags bits. */
 enum {

@@ -6,7 +6,7 @@
  * inih (libinih) parses; line numbers come from counting the lines our reader callback
  * hands to ini_parse_stream (inih calls the handler for a line right after reading it).
  */
-#include "terramc/vehicle.h"
+#include "terramc/core.h"
 
 #include <ini.h>
 
