@@ -20,10 +20,11 @@ extern const tm_maneuver_ops tm_man_straight;
 extern const tm_maneuver_ops tm_man_turn_front, tm_man_turn_articulated, tm_man_unilateral,
     tm_man_pivot, tm_man_differential;
 extern const tm_maneuver_ops tm_man_ramp_steer;
+extern const tm_maneuver_ops tm_man_iso4138;
 
 static const tm_maneuver_ops *const REGISTRY[] = {
     &tm_man_straight, &tm_man_turn_front, &tm_man_turn_articulated, &tm_man_unilateral,
-    &tm_man_pivot, &tm_man_differential, &tm_man_ramp_steer,
+    &tm_man_pivot, &tm_man_differential, &tm_man_ramp_steer, &tm_man_iso4138,
 };
 
 #define N_MANEUVERS (sizeof REGISTRY / sizeof REGISTRY[0])
