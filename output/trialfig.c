@@ -207,13 +207,19 @@ static const series_fig SERIES[] = {
      {"pressure_left_Pa", "pressure_right_Pa"}, {"left", "right"}},
 };
 
-static tm_status trial_series(const char *dir, const char *subtitle, int w, int h, int *written,
-                              tm_error *err)
+/* The trial's trajectory.csv as a table. */
+static tm_status trajectory_table(const char *dir, table *t, tm_error *err)
 {
     char p[4096];
     snprintf(p, sizeof p, "%s/trajectory.csv", dir);
+    return fd_table_read(p, t, err);
+}
+
+static tm_status trial_series(const char *dir, const char *subtitle, int w, int h, int *written,
+                              tm_error *err)
+{
     table t;
-    tm_status st = fd_table_read(p, &t, err);
+    tm_status st = trajectory_table(dir, &t, err);
     if (st != TM_OK)
         return st;
     int ct = fd_table_col(&t, "t_s");
@@ -272,14 +278,12 @@ static tm_status trial_series(const char *dir, const char *subtitle, int w, int 
 }
 
 /* A figure the manoeuvre declares: trajectory column y against column x (its samples in
- * time order, as markers joined by a line). */
+ * time order joined by a line; rows where either is NaN are left out). */
 static tm_status trial_xy(const char *dir, const tm_plot_def *pd, const char *subtitle, int w, int h,
                           int *written, tm_error *err)
 {
-    char p[4096];
-    snprintf(p, sizeof p, "%s/trajectory.csv", dir);
     table t;
-    tm_status st = fd_table_read(p, &t, err);
+    tm_status st = trajectory_table(dir, &t, err);
     if (st != TM_OK)
         return st;
     int cx = fd_table_col(&t, pd->x), cy = fd_table_col(&t, pd->y);

@@ -588,9 +588,7 @@ static tm_status ack_command(const void *vp, const tm_drive_request *req, tm_com
 {
     const ack_params *p = vp;
     int d = req->direction;
-    cmd->shape = TM_SHAPE_STEP;
-    cmd->t_on = 0.0;
-    cmd->t_full = req->ramp_time;
+    vi_command_ramp(req, cmd);
     switch (req->mode) {
     case TM_MODE_STRAIGHT:
         cmd->steer = 0.0;

@@ -297,9 +297,7 @@ static tm_status tractor_command(const void *vp, const tm_drive_request *req, tm
     double smax, amax;
     tm_tractor_limits(vp, &smax, &amax);
     int d = req->direction;
-    cmd->shape = TM_SHAPE_STEP;
-    cmd->t_on = 0.0;
-    cmd->t_full = req->ramp_time;
+    vi_command_ramp(req, cmd);
     switch (req->mode) {
     case TM_MODE_STRAIGHT:
         break;

@@ -131,3 +131,10 @@ tm_status vi_refuse_ground_friction(const tm_config *cfg, const char *model, con
     }
     return TM_OK;
 }
+
+void vi_command_ramp(const tm_drive_request *req, tm_command *cmd)
+{
+    cmd->shape = TM_SHAPE_STEP;
+    cmd->t_on = 0.0;
+    cmd->t_full = req->ramp_time;
+}

@@ -61,6 +61,10 @@ int vi_equilibrium_solve(const vi_equilibrium *q, int (*eval)(void *ctx, const d
 tm_status vi_refuse_ground_friction(const tm_config *cfg, const char *model, const char *instead,
                                     tm_error *err);
 
+/** The commands rise (cubic STEP) from 0 at t = 0 to their full value at the request's
+ *  ramp_time: the profile of the vehicles that start rolling (tractor, Ackermann). */
+void vi_command_ramp(const tm_drive_request *req, tm_command *cmd);
+
 /* ---------------------------------------------------------------- parameter tables */
 
 /** Parse the numeric value of sec.key (missing: *given = 0, *out untouched); TM_EINVAL
