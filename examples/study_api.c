@@ -9,6 +9,7 @@
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <unistd.h>
 
 #include "terramc/study.h"
 
@@ -23,7 +24,8 @@ static void on_sigint(int sig)
 static void on_progress(void *user, const tm_study_progress *p)
 {
     (void)user;
-    fprintf(stderr, "\r%llu/%llu trials, %llu failed, %.1f s", (unsigned long long)p->done,
+    if (isatty(2)) /* progress on a terminal only */
+        fprintf(stderr, "\r%llu/%llu trials, %llu failed, %.1f s", (unsigned long long)p->done,
             (unsigned long long)p->total, (unsigned long long)p->failed, p->elapsed_s);
 }
 
@@ -56,7 +58,8 @@ int main(int argc, char **argv)
     signal(SIGINT, on_sigint);
     tm_study_result res;
     st = tm_vstudy_run(vs, on_progress, NULL, &res, &err);
-    fputc('\n', stderr);
+    if (isatty(2))
+        fputc('\n', stderr);
     const tm_sample_stats *s = tm_vstudy_metric_stats_by_name(vs, metric);
     if (st == TM_OK && s) {
         const tm_metric_def *def = tm_vstudy_metric_def(vs, tm_vstudy_metric_index(vs, metric));
