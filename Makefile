@@ -63,7 +63,7 @@ $(MPI_STAMP):
 	@rm -f $(BUILD)/obj/montecarlo/.mpi-*
 	@touch $@
 $(filter $(BUILD)/obj/montecarlo/%,$(LIB_OBJ)): montecarlo/mc_internal.h $(MPI_STAMP)
-$(filter $(BUILD)/obj/vehicle/%,$(LIB_OBJ)): vehicle/vehicle_internal.h
+$(filter $(BUILD)/obj/vehicle/%,$(LIB_OBJ)): vehicle/vehicle_internal.h vehicle/trial_internal.h
 $(filter $(BUILD)/obj/output/%,$(LIB_OBJ)): $(wildcard output/*.h)
 # helper programs of the Monte Carlo tests (tests/mc_*.c), built before the tests
 MC_HELPERS := $(patsubst tests/%.c,$(BUILD)/tests/%,$(wildcard tests/mc_*.c))
