@@ -220,6 +220,52 @@ static void test_new_keys_ranges(void **state)
     assert_non_null(strstr(e.message, "step_end"));
 }
 
+/* One range per key: a value the set-up accepts is accepted as a per-trial draw, and one it
+ * refuses is refused there too, with the same range in the message (soil n and K used to be
+ * > 0 at set-up but >= 0.01 and >= 1e-6 when drawn). */
+static void test_setup_and_draw_share_ranges(void **state)
+{
+    (void)state;
+    static const struct { const char *sec, *key; double ok, bad; } cases[] = {
+        {"ground", "n", 0.005, 0.0},     {"ground", "K", 1e-7, 0.0},   {"ground", "phi_deg", 89.0, 90.0},
+        {"maneuver", "speed", 0.01, 61.0}, {"maneuver", "initial_heading_deg", -30.0, 31.0},
+        {"maneuver", "drive_omega", 200.0, -1.0},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        for (int bad = 0; bad < 2; bad++) {
+            double v = bad ? cases[i].bad : cases[i].ok;
+            tm_config *cfg = NULL;
+            tm_error e, e2;
+            assert_int_equal(tm_config_load("examples/crawler_straight.ini", &cfg, &e), TM_OK);
+            char set[128];
+            snprintf(set, sizeof set, "%s.%s=%.17g", cases[i].sec, cases[i].key, v);
+            assert_int_equal(tm_config_set(cfg, set, &e), TM_OK);
+            tm_trial_setup *s = NULL;
+            tm_status at_setup = tm_trial_setup_create(cfg, &s, &e);
+            tm_config_free(cfg);
+            assert_int_equal(tm_config_load("examples/crawler_straight.ini", &cfg, &e2), TM_OK);
+            tm_trial_setup *s2 = NULL;
+            assert_int_equal(tm_trial_setup_create(cfg, &s2, &e2), TM_OK);
+            tm_config_free(cfg);
+            tm_trial_work *w = NULL;
+            assert_int_equal(tm_trial_work_create(s2, &w, &e2), TM_OK);
+            tm_status drawn = tm_trial_work_set(w, cases[i].sec, cases[i].key, v, &e2);
+            if ((at_setup == TM_OK) != !bad || (drawn == TM_OK) != !bad)
+                fail_msg("%s: set-up %d, draw %d (%s | %s)", set, at_setup, drawn, e.message, e2.message);
+            if (bad) {
+                /* the same range text: what follows "is out of range" */
+                const char *r1 = strstr(e.message, "out of range"), *r2 = strstr(e2.message, "out of range");
+                assert_non_null(r1);
+                assert_non_null(r2);
+                assert_string_equal(r1, r2);
+            }
+            tm_trial_work_free(w);
+            tm_trial_setup_free(s2);
+            tm_trial_setup_free(s);
+        }
+    }
+}
+
 /* A draw that makes the vehicle leave the road (here a longer tractor: a larger turning
  * circle on a road sized for the nominal one) fails the trial with a message saying so,
  * instead of driving on the road's edge extended flat. The nominal trial stays on. */
@@ -280,6 +326,7 @@ int main(void)
         cmocka_unit_test(test_metric_lists),
         cmocka_unit_test(test_tractor_refuses_skid_maneuvers),
         cmocka_unit_test(test_new_keys_ranges),
+        cmocka_unit_test(test_setup_and_draw_share_ranges),
         cmocka_unit_test(test_leaving_the_road_fails),
         cmocka_unit_test(test_cli_refuses_maneuver),
     };
