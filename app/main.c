@@ -4,6 +4,7 @@
 #include "cli.h"
 
 #include "terramc/montecarlo.h"
+#include "terramc/vehicle.h"
 
 #include <stdio.h>
 #include <string.h>
@@ -21,7 +22,8 @@ static const char *const usage =
     "  trial      one seeded vehicle manoeuvre (tractor, loader, crawler, ackermann) over a graded road\n"
     "  run        a Monte Carlo study of seeded trials (threads; MPI with mpirun)\n"
     "  plot       (re)draw the figures of a trial or study directory\n"
-    "  help CMD   show the options of CMD\n"
+    "  help CMD   show the options of CMD; `help maneuvers`, `help grounds`: their keys with\n"
+    "             unit, valid range and source (from the parameter tables the checks use)\n"
     "\n"
     "options:\n"
     "  --help     this text\n"
@@ -29,6 +31,43 @@ static const char *const usage =
     "\n"
     "Exit status: 0 success, 1 failure, 2 bad input (nothing written).\n"
     "Documentation: docs/road.md\n";
+
+/* One parameter table as text: key, unit, range, source. */
+static void print_table(const tm_param_def *d, size_t n)
+{
+    for (size_t i = 0; i < n; i++)
+        printf("    %-22s %-10s %s%g, %g]%s  %s\n", d[i].key, d[i].unit, (d[i].flags & TM_PARAM_LO_OPEN) ? "(" : "[",
+               d[i].lo, d[i].hi, (d[i].flags & TM_PARAM_PER_TRIAL) ? "  per trial" : "", d[i].source);
+}
+
+/* `terramc help maneuvers` / `help grounds`: the registries' own tables, so the text is the
+ * checks' ranges. */
+static void print_registry(int grounds)
+{
+    if (grounds) {
+        for (size_t g = 0; tm_ground_at(g); g++) {
+            const tm_ground_ops *o = tm_ground_at(g);
+            printf("[ground] model = %s%s%s\n", o->name, o->preset_key ? ", " : "", o->preset_key ? o->preset_key : "");
+            for (size_t k = 0; o->presets && o->presets[k]; k++)
+                printf("%s%s", k ? " | " : "  presets: ", o->presets[k]);
+            if (o->presets)
+                printf("\n");
+            print_table(o->params, o->n_params);
+        }
+        return;
+    }
+    for (size_t m = 0; tm_maneuver_at(m); m++) {
+        const tm_maneuver_ops *o = tm_maneuver_at(m);
+        printf("[maneuver] type = %s — %s\n", o->name, o->description);
+        for (size_t k = 0; o->text_keys && o->text_keys[k]; k++)
+            printf("    %-22s (text: left | right)\n", o->text_keys[k]);
+        print_table(o->keys, o->n_keys);
+        printf("    metrics:");
+        for (size_t k = 0; k < o->n_metrics; k++)
+            printf(" %s [%s]", o->metrics[k]->name, o->metrics[k]->unit);
+        printf("\n");
+    }
+}
 
 int main(int argc, char **argv)
 {
@@ -74,7 +113,11 @@ int main(int argc, char **argv)
             fputs(cli_help_plot, stdout);
             return TM_EXIT_OK;
         }
-        fprintf(stderr, "terramc help: unknown command '%s' (commands: road, classify, trial, run, mesh, plot)\n", argv[2]);
+        if (!strcmp(argv[2], "maneuvers") || !strcmp(argv[2], "grounds")) {
+            print_registry(!strcmp(argv[2], "grounds"));
+            return TM_EXIT_OK;
+        }
+        fprintf(stderr, "terramc help: unknown command '%s' (commands: road, classify, trial, run, mesh, plot; tables: maneuvers, grounds)\n", argv[2]);
         return TM_EXIT_USAGE;
     }
     if (!strcmp(cmd, "road"))

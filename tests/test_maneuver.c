@@ -266,6 +266,33 @@ static void test_setup_and_draw_share_ranges(void **state)
     }
 }
 
+/* `terramc help maneuvers` prints every registered manoeuvre with each of its keys (the
+ * text comes from the tables the checks use). */
+static void test_help_lists_the_tables(void **state)
+{
+    (void)state;
+    char dir[256], bin[512];
+    tu_cli_open(dir, sizeof dir, bin, sizeof bin);
+    assert_int_equal(tu_cli_run(bin, dir, "help maneuvers"), 0);
+    char *out = tu_slurp_in(dir, "out.txt");
+    assert_non_null(out);
+    for (size_t i = 0; tm_maneuver_at(i); i++) {
+        const tm_maneuver_ops *m = tm_maneuver_at(i);
+        char line[128];
+        snprintf(line, sizeof line, "type = %s ", m->name);
+        assert_non_null(strstr(out, line));
+        for (size_t k = 0; k < m->n_keys; k++)
+            assert_non_null(strstr(out, m->keys[k].key));
+    }
+    free(out);
+    assert_int_equal(tu_cli_run(bin, dir, "help grounds"), 0);
+    out = tu_slurp_in(dir, "out.txt");
+    assert_non_null(strstr(out, "model = soft, soil"));
+    assert_non_null(strstr(out, "phi_deg"));
+    free(out);
+    tu_cli_close(dir);
+}
+
 /* A draw that makes the vehicle leave the road (here a longer tractor: a larger turning
  * circle on a road sized for the nominal one) fails the trial with a message saying so,
  * instead of driving on the road's edge extended flat. The nominal trial stays on. */
@@ -327,6 +354,7 @@ int main(void)
         cmocka_unit_test(test_tractor_refuses_skid_maneuvers),
         cmocka_unit_test(test_new_keys_ranges),
         cmocka_unit_test(test_setup_and_draw_share_ranges),
+        cmocka_unit_test(test_help_lists_the_tables),
         cmocka_unit_test(test_leaving_the_road_fails),
         cmocka_unit_test(test_cli_refuses_maneuver),
     };

@@ -46,7 +46,7 @@ static const tm_param_def KEYS[] = {
     {"speed_end", "m/s", 0.0, 60.0, "assumed: 25 m/s (beyond the friction limit of the circle)", P(speed_end), 0, TM_PARAM_LO_OPEN},
     {"accel", "m/s^2", 0.0, 2.0, "assumed: 0.15 m/s^2 (quasi-steady: ISO 4138 asks for a slow increase)", P(accel), 0, TM_PARAM_LO_OPEN},
     {"start_x", "m", 0.0, 1e5, "automatic: the spiral's reach", P(start_x), 0, 0},
-    {"sw_angle_deg", "deg", 0.0, 1080.0, "assumed: 120 deg (a circle of about 30 m)", P(sw_angle), 0, TM_PARAM_LO_OPEN | TM_PARAM_DEG | TM_PARAM_PER_TRIAL},
+    {"sw_angle_deg", "deg", 0.0, 1080.0, "assumed: 120 deg (a circle of about 25 m with the Ackermann example)", P(sw_angle), 0, TM_PARAM_LO_OPEN | TM_PARAM_DEG | TM_PARAM_PER_TRIAL},
     {"sw_rate_degps", "deg/s", 0.0, 3000.0, "assumed: 60 deg/s ramp-in", P(sw_rate), 0, TM_PARAM_LO_OPEN | TM_PARAM_DEG},
     {"steer_start", "s", 0.0, 600.0, "assumed: 1 s straight first", P(steer_start), 0, 0},
     {"settle_time", "s", 0.0, 600.0, "assumed: 3 s on the circle before the speed rises", P(settle_time), 0, 0},
