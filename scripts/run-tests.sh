@@ -1,14 +1,36 @@
 #!/usr/bin/env bash
-# Run every test program in BUILD/tests (cmocka), print each one's report, then one closing
-# line that totals them: "tests: N passed, N failed". Exit 1 when any test failed or a test
-# program crashed before reporting.
+# Run every test program in BUILD/tests (cmocka), JOBS at a time (default: the number of
+# cores, at most 2), print each one's report in name order, then one closing line that
+# totals them: "tests: N passed, N failed". Exit 1 when any test failed or a test program
+# crashed before reporting. Test programs are independent (each works in its own mkdtemp
+# directory), so running two at once only shortens the wall time.
 set -u
 build=${1:-build}
+jobs=${JOBS:-$(nproc 2>/dev/null || echo 1)}
+[ "$jobs" -gt 2 ] && jobs=2
 export TM_BUILD="$build"
-pass=0; fail=0; crashed=0
+logs=$(mktemp -d)
+trap 'rm -rf "$logs"' EXIT
+tests=()
 for t in "$build"/tests/test_*; do
-  [ -x "$t" ] || continue
-  out=$("$t" 2>&1); rc=$?
+  [ -x "$t" ] && tests+=("$t")
+done
+# run: at most $jobs at once; each writes its report and exit status into $logs
+running=0
+for t in "${tests[@]}"; do
+  n=$(basename "$t")
+  ( "$t" >"$logs/$n.out" 2>&1; echo $? >"$logs/$n.rc" ) &
+  running=$((running + 1))
+  if [ "$running" -ge "$jobs" ]; then
+    wait -n
+    running=$((running - 1))
+  fi
+done
+wait
+pass=0; fail=0; crashed=0
+for t in "${tests[@]}"; do
+  n=$(basename "$t")
+  out=$(cat "$logs/$n.out"); rc=$(cat "$logs/$n.rc")
   printf '%s\n' "$out"
   p=$(printf '%s\n' "$out" | sed -n 's/^\[  PASSED  \] \([0-9]*\) test.*/\1/p' | tail -n 1)
   f=$(printf '%s\n' "$out" | sed -n 's/^\[  FAILED  \] \([0-9]*\) test.*/\1/p' | tail -n 1)
