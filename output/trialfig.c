@@ -277,8 +277,8 @@ static tm_status trial_series(const char *dir, const char *subtitle, int w, int 
     return st;
 }
 
-/* A figure the manoeuvre declares: trajectory column y against column x (its samples in
- * time order joined by a line; rows where either is NaN are left out). */
+/* A figure the manoeuvre declares: trajectory column y against column x, one dot per
+ * recorded sample (rows where either is NaN are left out). */
 static tm_status trial_xy(const char *dir, const tm_plot_def *pd, const char *subtitle, int w, int h,
                           int *written, tm_error *err)
 {
@@ -307,8 +307,12 @@ static tm_status trial_xy(const char *dir, const tm_plot_def *pd, const char *su
         TRY(tm_fig_title(fig, pd->title, subtitle, err));
         TRY(tm_fig_axis(fig, TM_AXIS_X, TM_SCALE_LINEAR, xlo, xhi, pd->x_label, 1.0, err));
         TRY(tm_fig_axis(fig, TM_AXIS_Y, TM_SCALE_LINEAR, ylo - 0.08 * ys, yhi + 0.08 * ys, pd->y_label, 1.0, err));
-        tm_style ls = tm_style_line(tm_palette(0), 2.5);
-        TRY(tm_fig_line(fig, xv, yv, n, &ls, NULL, err));
+        /* one dot per recorded sample: each is a quasi-steady point, and where the vehicle
+         * oscillates (at the limit) a line through them would only scribble */
+        tm_style ms = tm_style_line(tm_palette(0), 0.0);
+        ms.marker = TM_MARKER_CIRCLE;
+        ms.marker_size = 4;
+        TRY(tm_fig_markers(fig, xv, yv, n, &ms, NULL, err));
         TRY(fd_save(fig, dir, pd->file, written, err));
     }
 out:
