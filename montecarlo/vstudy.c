@@ -74,25 +74,6 @@ struct tm_vstudy_replay {
     double *params, *metrics;
 };
 
-/* The manoeuvre registry is looked at only here: the INI word of a set-up's manoeuvre,
- * whether a word names one, and the list of them (for a message). */
-static const char *maneuver_word(const tm_trial_setup *s)
-{
-    return tm_trial_setup_maneuver(s)->name;
-}
-
-static int maneuver_known(const char *word)
-{
-    return tm_maneuver_find(word) != NULL;
-}
-
-static void maneuver_list(char *buf, size_t len)
-{
-    buf[0] = '\0';
-    for (size_t t = 0; tm_maneuver_at(t); t++)
-        snprintf(buf + strlen(buf), len - strlen(buf), "%s%s", t ? ", " : "", tm_maneuver_at(t)->name);
-}
-
 void tm_vstudy_options_init(tm_vstudy_options *o)
 {
     memset(o, 0, sizeof *o);
@@ -157,7 +138,7 @@ static tm_status run_one(const tm_vstudy *vs, vs_worker *rw, uint64_t seed, uint
                      record ? &rw->nrec[m] : NULL);
         rw->ran = m + 1;
         if (r->status != TM_OK) {
-            snprintf(msg, msg_len, "%s%s%s", vs->n_setups > 1 ? maneuver_word(vs->setups[m]) : "",
+            snprintf(msg, msg_len, "%s%s%s", vs->n_setups > 1 ? tm_trial_setup_maneuver(vs->setups[m])->name : "",
                      vs->n_setups > 1 ? ": " : "", r->message);
             return r->status;
         }
@@ -344,9 +325,9 @@ static tm_status build_setups(tm_vstudy *vs, tm_error *err)
         snprintf(mbuf, sizeof mbuf, "%s", mlist);
         char *save = NULL;
         for (char *tok = strtok_r(mbuf, ", ", &save); tok; tok = strtok_r(NULL, ", ", &save)) {
-            if (nman == MAXM || !maneuver_known(tok)) {
+            if (nman == MAXM || !tm_maneuver_find(tok)) {
                 char list[256];
-                maneuver_list(list, sizeof list);
+                tm_maneuver_names_for(NULL, list, sizeof list);
                 return tm_error_set(err, TM_EINVAL, "%s: [study] maneuvers = '%s' is not valid: "
                                     "list up to %d of %s (those the vehicle model does)",
                                     where, mlist, MAXM, list);
@@ -410,7 +391,7 @@ static tm_status name_metrics(tm_vstudy *vs, tm_error *err)
             const tm_metric_def *d = tm_trial_setup_metric(vs->setups[m], i);
             if (vs->n_setups > 1)
                 snprintf(vs->mstore[vs->nm], sizeof vs->mstore[vs->nm], "%s.%s",
-                         maneuver_word(vs->setups[m]), d->name);
+                         tm_trial_setup_maneuver(vs->setups[m])->name, d->name);
             else
                 snprintf(vs->mstore[vs->nm], sizeof vs->mstore[vs->nm], "%s", d->name);
             vs->mdefs[vs->nm] = d;
@@ -714,7 +695,7 @@ tm_status tm_vstudy_replay_write(const tm_vstudy_replay *rp, const char *dir, tm
         char path[4096];
         if (vs->n_setups > 1)
             snprintf(path, sizeof path, "%s/trajectory_%s_%llu.csv", dir,
-                     maneuver_word(vs->setups[m]), (unsigned long long)rp->trial);
+                     tm_trial_setup_maneuver(vs->setups[m])->name, (unsigned long long)rp->trial);
         else
             snprintf(path, sizeof path, "%s/trajectory_%llu.csv", dir, (unsigned long long)rp->trial);
         tm_status s = tm_trial_write_trajectory(vs->setups[m], path, rp->w->rec[m], rp->w->nrec[m], err);

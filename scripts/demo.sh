@@ -35,7 +35,7 @@ print("   ", d["status"], ", ".join(f"{k} = {m[k]:.4g}" for k in keys if k in m)
       f"({d['solver']['steps']} steps, {d['solver']['cpu_s']*1e3:.0f} ms)")
 PY
 done
-for t in crawler_differential crawler_pivot loader_unilateral loader_pivot ackermann_ramp_steer; do
+for t in crawler_differential crawler_pivot loader_unilateral loader_pivot ackermann_ramp_steer ackermann_iso4138; do
   echo "== trial: examples/$t.ini (seed 1)"
   "$tm" trial "examples/$t.ini" --seed 1 --out "$out/trial_$t" --quiet
   python3 - "$out/trial_$t/metrics.json" <<'PY'
@@ -44,7 +44,7 @@ d = json.load(open(sys.argv[1]))
 m = d["metrics"]
 keys = ["radius_mean_m", "radius_fit_m", "slip_inner", "slip_outer", "torque_inner_Nm", "torque_outer_Nm",
         "pressure_outer_Pa", "steering_moment_Nm", "pivot_time_360_s", "yaw_rate_mean_radps",
-        "lat_acc_max_mps2", "slip_angle_max_rad", "fy_max_N", "mz_max_Nm", "rack_force_max_N", "sw_torque_max_Nm"]
+        "lat_acc_max_mps2", "understeer_gradient_degpg", "slip_angle_max_rad", "fy_max_N", "mz_max_Nm", "rack_force_max_N", "sw_torque_max_Nm"]
 print("   ", d["vehicle"], d["maneuver"], d["status"], ", ".join(f"{k} = {m[k]:.4g}" for k in keys if k in m),
       f"({d['solver']['steps']} steps, {d['solver']['cpu_s']*1e3:.0f} ms)")
 PY

@@ -119,6 +119,24 @@ static size_t list_examples(char names[][NAME_LEN], size_t max)
     return n;
 }
 
+/* `terramc CMD examples/NAME.ini OPTS` into dir/CMD_NAME, then its file against
+ * tests/golden/NAME.KIND.json. Exit 3 (some or all trials failed) is a result like any other:
+ * the file says so. */
+static void run_and_compare(const char *bin, const char *dir, const char *name, const char *cmd,
+                            const char *opts, const char *file, const char *kind)
+{
+    char args[4096], sub[512], gold[256];
+    snprintf(sub, sizeof sub, "%s/%s_%s", dir, cmd, name);
+    snprintf(args, sizeof args, "%s examples/%s.ini %s --out '%s' --quiet --no-figures", cmd, name, opts, sub);
+    int rc = tu_cli_run(bin, dir, args);
+    if (rc != 0 && rc != 3) {
+        char *msg = tu_slurp_in(dir, "err.txt");
+        fail_msg("terramc %s: exit %d: %s", args, rc, msg ? msg : "");
+    }
+    snprintf(gold, sizeof gold, "%s.%s.json", name, kind);
+    check_golden(sub, file, gold, name);
+}
+
 static void test_every_example_matches_its_golden_files(void **state)
 {
     (void)state;
@@ -126,38 +144,16 @@ static void test_every_example_matches_its_golden_files(void **state)
      * numbers (test_examples covers every example under ASan+UBSan). */
     if (strstr(tu_build(), "asan") && !updating())
         skip();
-    char dir[256], bin[300], args[4096];
+    char dir[256], bin[300];
     tu_cli_open(dir, sizeof dir, bin, sizeof bin);
     static char names[256][NAME_LEN];
     size_t n = list_examples(names, 256);
     assert_true(n >= 16);
     for (size_t i = 0; i < n; i++) {
-        const char *e = names[i];
-        char sub[512], gold[256];
         /* the study files hold distributions: they are studies only */
-        int rc, study_only = !strncmp(e, "study_", 6);
-        if (!study_only) {
-        snprintf(args, sizeof args, "trial examples/%s.ini --out '%s/t_%s' --quiet --no-figures", e, dir, e);
-        rc = tu_cli_run(bin, dir, args);
-        if (rc != 0 && rc != 3) { /* 3: the trial failed (metrics.json says why) */
-            char *msg = tu_slurp_in(dir, "err.txt");
-            fail_msg("terramc %s: exit %d: %s", args, rc, msg ? msg : "");
-        }
-        snprintf(sub, sizeof sub, "%s/t_%s", dir, e);
-        snprintf(gold, sizeof gold, "%s.trial.json", e);
-        check_golden(sub, "metrics.json", gold, e);
-        }
-
-        snprintf(args, sizeof args, "run examples/%s.ini --trials 16 --threads 2 --out '%s/r_%s' --quiet --no-figures",
-                 e, dir, e);
-        rc = tu_cli_run(bin, dir, args);
-        if (rc != 0 && rc != 3) { /* 3: some trials failed (summary.json counts them) */
-            char *msg = tu_slurp_in(dir, "err.txt");
-            fail_msg("terramc %s: exit %d: %s", args, rc, msg ? msg : "");
-        }
-        snprintf(sub, sizeof sub, "%s/r_%s", dir, e);
-        snprintf(gold, sizeof gold, "%s.run.json", e);
-        check_golden(sub, "summary.json", gold, e);
+        if (strncmp(names[i], "study_", 6) != 0)
+            run_and_compare(bin, dir, names[i], "trial", "", "metrics.json", "trial");
+        run_and_compare(bin, dir, names[i], "run", "--trials 16 --threads 2", "summary.json", "run");
     }
     tu_cli_close(dir);
 }

@@ -52,7 +52,7 @@ void tm_maneuver_names_for(const tm_vehicle_ops *v, char *buf, size_t len)
         if (v && !(v->modes & (1u << REGISTRY[i]->mode)))
             continue;
         size_t used = strlen(buf);
-        snprintf(buf + used, len - used, "%s%s", k == 0 ? "" : k + 1 == total ? " or " : ", ",
+        snprintf(buf + used, len - used, "%s%s", k == 0 ? "" : (v && k + 1 == total) ? " or " : ", ",
                  REGISTRY[i]->name);
         k++;
     }

@@ -61,18 +61,23 @@ static const char *get_word(parse_ctx *pc, const char *sec, const char *key, con
 static const char *const ROAD_KEYS[] = {"class", "gd0", "waviness", "band", "length", "width", "dx", "dy", "seed", NULL};
 static const char *const SOLVER_KEYS[] = {"rtol", "atol", "method", "max_time", "output_hz", "max_steps", NULL};
 
-/* Is key one of a table's, or of a NULL-terminated word list? */
-static int in_table(const tm_param_def *d, size_t n, const char *key)
-{
-    return vi_params_find(d, n, key) != NULL;
-}
-
 static int in_words(const char *const *w, const char *key)
 {
     for (size_t i = 0; w && w[i]; i++)
         if (!strcmp(w[i], key))
             return 1;
     return 0;
+}
+
+/* The first registered manoeuvre's definition of a numeric [maneuver] key, or NULL. */
+static const tm_param_def *maneuver_key(const char *key)
+{
+    for (size_t m = 0; tm_maneuver_at(m); m++) {
+        const tm_param_def *d = vi_params_find(tm_maneuver_at(m)->keys, tm_maneuver_at(m)->n_keys, key);
+        if (d)
+            return d;
+    }
+    return NULL;
 }
 
 /* Append word to a ", "-separated list unless it is there already. */
@@ -111,14 +116,23 @@ static void known_list(const char *sec, char *list, size_t len)
     }
 }
 
+/* A key of [ground] (of any registered ground) or [maneuver] (of any manoeuvre). */
 static int known_key(const char *sec, const char *key)
 {
-    char list[1024];
-    known_list(sec, list, sizeof list);
-    char tmp[1024];
-    snprintf(tmp, sizeof tmp, "%s", list);
-    for (char *t = strtok(tmp, ", "); t; t = strtok(NULL, ", "))
-        if (!strcmp(t, key))
+    if (!strcmp(sec, "ground")) {
+        if (!strcmp(key, "model"))
+            return 1;
+        for (size_t g = 0; tm_ground_at(g); g++) {
+            const tm_ground_ops *o = tm_ground_at(g);
+            if ((o->preset_key && !strcmp(o->preset_key, key)) || vi_params_find(o->params, o->n_params, key))
+                return 1;
+        }
+        return 0;
+    }
+    if (!strcmp(key, "type") || maneuver_key(key))
+        return 1;
+    for (size_t m = 0; tm_maneuver_at(m); m++)
+        if (in_words(tm_maneuver_at(m)->text_keys, key))
             return 1;
     return 0;
 }
@@ -145,7 +159,7 @@ static tm_status check_keys(const tm_config *cfg, const tm_vehicle_ops *ops, tm_
         } else if (!strcmp(sec, "study")) {
             continue; /* the Monte Carlo engine's */
         } else if (!strcmp(sec, "vehicle")) {
-            if (!strcmp(key, "file") || !strcmp(key, "model") || in_table(defs, npar, key) || in_words(ops->text_keys, key))
+            if (!strcmp(key, "file") || !strcmp(key, "model") || vi_params_find(defs, npar, key) || in_words(ops->text_keys, key))
                 continue;
             return tm_error_set(err, TM_EINVAL, "%s: unknown key '%s' in [vehicle] for model %s (see docs/vehicles.md for its parameters)",
                                 where, key, ops->name);
@@ -157,6 +171,22 @@ static tm_status check_keys(const tm_config *cfg, const tm_vehicle_ops *ops, tm_
             return tm_error_set(err, TM_EINVAL, "%s: unknown key '%s' in [%s]: known keys are %s", where, key, sec, list);
     }
     return TM_OK;
+}
+
+/* The numeric [road] keys (ROAD[0] is gd0, which a Monte Carlo trial may vary). */
+static const tm_param_def ROAD[] = {
+    {"gd0", "m^3", 0.0, 10.0, "ISO 8608 class or given", 0, 0, TM_PARAM_LO_OPEN},
+    {"waviness", "-", 0.01, 10.0, "ISO 8608: 2", 0, 0, 0},
+    {"length", "m", 0.0, 1e5, "40 m", 0, 0, TM_PARAM_LO_OPEN},
+    {"width", "m", 0.0, 1e4, "6 m", 0, 0, TM_PARAM_LO_OPEN},
+    {"dx", "m", 0.0, 10.0, "0.1 m", 0, 0, TM_PARAM_LO_OPEN},
+    {"dy", "m", 0.0, 10.0, "0.1 m", 0, 0, TM_PARAM_LO_OPEN},
+    {"seed", "-", 0.0, 9007199254740992.0, "1", 0, 0, 0},
+};
+
+const tm_param_def *vt_road_gd0(void)
+{
+    return &ROAD[0];
 }
 
 /* ================================================================ command profiles */
@@ -288,9 +318,8 @@ static void parse_maneuver(parse_ctx *pc, tm_trial_setup *s)
     const char *type = tm_config_get(pc->cfg, "maneuver", "type", &where);
     s->man = tm_maneuver_find(type ? type : "straight");
     if (!s->man) {
-        char list[256] = "";
-        for (size_t i = 0; tm_maneuver_at(i); i++)
-            vt_list_add(list, sizeof list, tm_maneuver_at(i)->name);
+        char list[256];
+        tm_maneuver_names_for(NULL, list, sizeof list);
         pc->st = tm_error_set(pc->err, TM_EINVAL, "%s: [maneuver] type = '%s' is not valid: use one of %s", where, type, list);
         return;
     }
@@ -305,19 +334,10 @@ static void parse_maneuver(parse_ctx *pc, tm_trial_setup *s)
     for (size_t i = 0; pc->st == TM_OK && i < tm_config_count(pc->cfg); i++) {
         const char *sec, *key;
         tm_config_entry(pc->cfg, i, &sec, &key, NULL, NULL);
-        if (strcmp(sec, "maneuver") || vi_params_find(s->man->keys, s->man->n_keys, key))
-            continue;
-        for (size_t m = 0; tm_maneuver_at(m); m++) {
-            const tm_maneuver_ops *o = tm_maneuver_at(m);
-            const tm_param_def *d = vi_params_find(o->keys, o->n_keys, key);
-            if (!d)
-                continue;
-            double scratch[TM_MANEUVER_PARAMS_MAX / sizeof(double)] = {0};
-            tm_param_def one = *d;
-            one.offset = 0;
-            pc->st = vi_params_parse(pc->cfg, "maneuver", &one, 1, scratch, pc->err);
-            break;
-        }
+        const tm_param_def *d;
+        double unused = 0.0;
+        if (!strcmp(sec, "maneuver") && !vi_params_find(s->man->keys, s->man->n_keys, key) && (d = maneuver_key(key)))
+            get_param(pc, "maneuver", d, &unused);
     }
     if (pc->st == TM_OK && s->man->configure)
         pc->st = s->man->configure(s->man_params, pc->cfg, pc->err);
@@ -416,15 +436,6 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
         s->n_extra = 0;
 
     /* [road] */
-    static const tm_param_def ROAD[] = {
-        {"gd0", "m^3", 0.0, 10.0, "ISO 8608 class or given", 0, 0, TM_PARAM_LO_OPEN},
-        {"waviness", "-", 0.01, 10.0, "ISO 8608: 2", 0, 0, 0},
-        {"length", "m", 0.0, 1e5, "40 m", 0, 0, TM_PARAM_LO_OPEN},
-        {"width", "m", 0.0, 1e4, "6 m", 0, 0, TM_PARAM_LO_OPEN},
-        {"dx", "m", 0.0, 10.0, "0.1 m", 0, 0, TM_PARAM_LO_OPEN},
-        {"dy", "m", 0.0, 10.0, "0.1 m", 0, 0, TM_PARAM_LO_OPEN},
-        {"seed", "-", 0.0, 9007199254740992.0, "1", 0, 0, 0},
-    };
     tm_road_spec_init(&s->road);
     s->length = 40.0;
     s->width = 6.0;
@@ -502,10 +513,10 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
     }
 
     /* commands, metrics and geometry checks */
-    if (vt_derive(s->ops, s->params, s->man, s->man_params, &s->cmd, err) != TM_OK ||
-        metric_lists(s, err) != TM_OK) {
+    if ((st = vt_derive(s->ops, s->params, s->man, s->man_params, &s->cmd, err)) != TM_OK ||
+        (st = metric_lists(s, err)) != TM_OK) {
         tm_trial_setup_free(s);
-        return TM_EINVAL;
+        return st;
     }
     double front, rear, hw;
     s->ops->extent(s->params, &front, &rear, &hw);

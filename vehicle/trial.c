@@ -232,20 +232,18 @@ tm_status tm_trial_work_set(tm_trial_work *w, const char *section, const char *k
             return st != TM_OK ? st : rederive(w, err);
         }
     } else if (!strcmp(section, "ground")) {
-        if ((d = vi_params_find(s->ground->params, s->ground->n_params, key)))
+        if ((d = vi_params_find(s->ground->params, s->ground->n_params, key)) && (d->flags & TM_PARAM_PER_TRIAL))
             return vi_params_set(d, section, w->ground_params, v, err);
     } else if (!strcmp(section, "road") && !strcmp(key, "gd0")) {
         /* the field is linear in the amplitudes: a new Gd(n0) rescales it by sqrt(ratio) */
-        if (!(v > 0.0) || v > 10.0)
-            return tm_error_set(err, TM_EINVAL, "[road] gd0 = %g m^3 is out of range: it must be > 0 (at most 10)", v);
-        w->road_scale = sqrt(v / s->road.gd0);
-        return TM_OK;
+        tm_status st = tm_param_check(vt_road_gd0(), section, v, NULL, err);
+        if (st == TM_OK)
+            w->road_scale = sqrt(v / s->road.gd0);
+        return st;
     }
     char mk[256], gk[256];
     per_trial_keys(s->man->keys, s->man->n_keys, mk, sizeof mk);
-    gk[0] = '\0';
-    for (size_t i = 0; i < s->ground->n_params; i++)
-        vt_list_add(gk, sizeof gk, s->ground->params[i].key);
+    per_trial_keys(s->ground->params, s->ground->n_params, gk, sizeof gk);
     return tm_error_set(err, TM_EINVAL, "[%s] %s cannot vary per trial: random values are allowed for [vehicle] "
                         "parameters, [maneuver] %s (manoeuvre %s), [ground] %s (ground %s) and [road] gd0",
                         section, key, mk, s->man->name, gk, s->ground->name);

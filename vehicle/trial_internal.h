@@ -38,6 +38,8 @@ tm_status vt_derive(const tm_vehicle_ops *ops, const void *params, const tm_mane
                     const void *mp, tm_command *cmd, tm_error *err);
 /** Append word to a ", "-separated list unless it is there already. */
 void vt_list_add(char *list, size_t len, const char *word);
+/** The [road] gd0 key's definition (its range serves the set-up and the per-trial draws). */
+const tm_param_def *vt_road_gd0(void);
 /** Common trajectory column c (1 <= c < TM_TRAJ_COLUMNS) of the outputs o. */
 double vt_traj_value(const tm_vehicle_out *o, size_t c);
 

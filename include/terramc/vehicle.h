@@ -447,7 +447,8 @@ const tm_maneuver_ops *tm_maneuver_find(const char *name);
 /** Registered manoeuvre i (0, 1, ... until NULL), in registry order. */
 const tm_maneuver_ops *tm_maneuver_at(size_t i);
 /** Names of the manoeuvres a vehicle model can do ("straight, turn_front or
- *  turn_articulated") into buf. */
+ *  turn_articulated") into buf; vehicle NULL: every registered one ("straight, turn_front,
+ *  ..."). */
 void tm_maneuver_names_for(const tm_vehicle_ops *vehicle, char *buf, size_t len);
 
 /* ================================================================ trials */
