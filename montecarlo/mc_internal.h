@@ -15,6 +15,7 @@
 
 #include <pthread.h>
 #include <stdatomic.h>
+#include <sys/types.h>
 
 /** Length of a trial's failure message, NUL included. */
 #define MC_MSG_LEN 512
@@ -34,7 +35,9 @@ typedef struct mc_failure {
 
 struct tm_study {
     uint64_t seed, trials, batch;
-    int threads, resume, quiet, ran;
+    int threads, resume, force, quiet, ran;
+    char **extra;               /* NULL-terminated copies of cfg->extra_files */
+    int lock_fd;                /* rank 0: the directory's lock (-1 when not held) */
     size_t np, nm, nc, primary;
     char **pnames, **mnames, *dir, *fingerprint;
     tm_dist *dists;
@@ -71,7 +74,11 @@ typedef struct mc_run {
     mc_failure *fails;
     size_t nfails, capfails;
     uint64_t resumed;           /* slots filled from an existing trials.csv */
+    int dir_fd;                 /* the output directory (journals are opened at it) */
     int csv_fd, fail_fd;        /* append descriptors, -1 when closed */
+    pthread_mutex_t jmu;        /* one journal append at a time (a failed one is cut off) */
+    off_t csv_len, fail_len;    /* journal lengths after the last complete append (jmu) */
+    int jbroken;                /* an append failed: no more appends (jmu) */
     double last_sync;
 
     /* rank 0: the current checkpoint's missing trials */
@@ -143,9 +150,18 @@ int mc_default_threads(int local_ranks);
 double mc_now(void);
 
 /* ------------------------------------------------------------ checkpoint.c */
-/** Rank 0: create the directory, verify or start study.json, load an existing trials.csv /
- *  failures.csv when resuming, open both for appending. */
+/** Rank 0: create and lock the directory, refuse another study's files (unless resume or
+ *  force), verify or start study.json, load an existing trials.csv / failures.csv when
+ *  resuming, open both for appending. A fresh start that fails removes what it created. */
 tm_status mc_outputs_open(mc_run *r, tm_error *err);
+/** Release the directory's lock (remove the lock file); a no-op when not held. */
+void mc_lock_release(tm_study *st);
+/** Bytes rank 0 needs for the results of n trials (docs/montecarlo.md §7). */
+uint64_t mc_result_bytes(const tm_study *st, uint64_t n);
+/** Memory available to the process [bytes]: physical memory, RLIMIT_AS, RLIMIT_DATA. */
+uint64_t mc_memory_limit(void);
+/** Capacity mc_ensure_capacity(r, n) would allocate. */
+uint64_t mc_capacity_for(const mc_run *r, uint64_t n);
 /** Rank 0: write summary.json (text) and the sorted failures.csv atomically; close files. */
 tm_status mc_outputs_finish(mc_run *r, const char *summary, tm_error *err);
 void mc_outputs_close(mc_run *r);

@@ -154,22 +154,47 @@ size_t mc_take_chunk(mc_run *r, int want, const uint64_t **idx)
 
 /* ------------------------------------------------------------------ commit */
 
+/* Append a failure line (when fail) and a row to the journals, one trial at a time. A failed
+ * append (a full disk) is cut off again, so the journals end at their last complete row and
+ * the study resumes; after it, nothing more is appended. 0 on success, else errno. */
+static int journal_append(mc_run *r, const char *row, size_t rowlen, const char *fail,
+                          size_t faillen)
+{
+    int e = 0;
+    pthread_mutex_lock(&r->jmu);
+    if (r->jbroken) {
+        pthread_mutex_unlock(&r->jmu);
+        return -1;
+    }
+    /* The failure line goes first: a row marked failed implies its message is on file. */
+    if (faillen && mc_write_all(r->fail_fd, fail, faillen) != 0)
+        e = errno ? errno : EIO;
+    if (!e && mc_write_all(r->csv_fd, row, rowlen) != 0)
+        e = errno ? errno : EIO;
+    if (e) {
+        /* cut the torn line off again (best effort: a resume cuts a torn last line too) */
+        int t1 = ftruncate(r->fail_fd, r->fail_len), t2 = ftruncate(r->csv_fd, r->csv_len);
+        (void)t1;
+        (void)t2;
+        r->jbroken = 1;
+    } else {
+        r->fail_len += (off_t)faillen;
+        r->csv_len += (off_t)rowlen;
+    }
+    pthread_mutex_unlock(&r->jmu);
+    return e;
+}
+
 void mc_commit(mc_run *r, uint64_t trial, int ok, const double *metrics, const char *msg,
                const char *row, size_t rowlen, const char *fail, size_t faillen)
 {
     const tm_study *st = r->st;
-    int werr = 0, e = 0;
-    /* The failure line goes first: a row marked failed implies its message is on file. */
-    if (!ok && faillen && mc_write_all(r->fail_fd, fail, faillen) != 0) {
-        werr = 1;
-        e = errno;
-    }
-    if (!werr && mc_write_all(r->csv_fd, row, rowlen) != 0) {
-        werr = 1;
-        e = errno;
-    }
-    if (werr) {
-        mc_set_fatal(r, TM_EIO, "cannot append to the journals in '%s': %s", st->dir,
+    int e = journal_append(r, row, rowlen, fail, ok ? 0 : faillen);
+    if (e < 0)
+        return; /* an earlier append failed: the run is stopping */
+    if (e) {
+        mc_set_fatal(r, TM_EIO, "cannot append to the journals in '%s': %s (they end at the "
+                     "last complete trial: resume the study once the cause is fixed)", st->dir,
                      strerror(e));
         return;
     }
@@ -501,10 +526,21 @@ tm_status mc_rank0_loop(mc_run *r, uint64_t *n_final, double *ci_rel, int *reach
             s = TM_ECANCELED;
             break;
         }
+        uint64_t need_b = mc_result_bytes(st, mc_capacity_for(r, goal)), have = mc_memory_limit();
+        if (need_b > have) {
+            mc_set_fatal(r, TM_ENOMEM, "out of memory: the results of the checkpoint at %llu "
+                         "trials need %.0f MiB on rank 0 (docs/montecarlo.md §7), over the "
+                         "%.0f MiB this process may use; the study is resumable with fewer "
+                         "trials", (unsigned long long)goal, (double)need_b / 1048576.0,
+                         (double)have / 1048576.0);
+            s = TM_ENOMEM;
+            break;
+        }
         if (mc_ensure_capacity(r, goal) != TM_OK) {
             mc_set_fatal(r, TM_ENOMEM, "out of memory for the results of %llu trials (%llu "
                          "bytes each)", (unsigned long long)goal,
                          (unsigned long long)(st->nm * sizeof(double) + 1));
+            s = TM_ENOMEM;
             break;
         }
         size_t need = (size_t)(goal - prev);
@@ -512,6 +548,7 @@ tm_status mc_rank0_loop(mc_run *r, uint64_t *n_final, double *ci_rel, int *reach
             uint64_t *t = realloc(r->todo, need * sizeof *t);
             if (!t) {
                 mc_set_fatal(r, TM_ENOMEM, "out of memory for the trial list");
+                s = TM_ENOMEM;
                 break;
             }
             r->todo = t;

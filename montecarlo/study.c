@@ -61,6 +61,10 @@ void tm_study_free(tm_study *st)
 {
     if (!st)
         return;
+    mc_lock_release(st);
+    for (size_t k = 0; st->extra && st->extra[k]; k++)
+        free(st->extra[k]);
+    free(st->extra);
     for (size_t j = 0; j < st->np && st->pnames; j++)
         free(st->pnames[j]);
     for (size_t j = 0; j < st->nm && st->mnames; j++)
@@ -87,9 +91,9 @@ tm_status tm_study_create(const tm_study_config *cfg, tm_study **out, tm_error *
     *out = NULL;
     if (!cfg)
         return tm_error_set(err, TM_EINVAL, "no configuration (cfg is NULL)");
-    if (cfg->trials < 1)
-        return tm_error_set(err, TM_EINVAL, "trials = %lld must be at least 1",
-                            (long long)cfg->trials);
+    if (cfg->trials < 1 || cfg->trials > TM_MC_MAX_TRIALS)
+        return tm_error_set(err, TM_EINVAL, "trials = %lld is out of range (valid: 1 .. %d)",
+                            (long long)cfg->trials, TM_MC_MAX_TRIALS);
     if (cfg->threads < 0 || cfg->threads > 4096)
         return tm_error_set(err, TM_EINVAL, "threads = %d is out of range (valid: 0 = every "
                             "core, or 1..4096)", cfg->threads);
@@ -162,6 +166,8 @@ tm_status tm_study_create(const tm_study_config *cfg, tm_study **out, tm_error *
     st->batch = (uint64_t)cfg->batch;
     st->threads = cfg->threads;
     st->resume = cfg->resume != 0;
+    st->force = cfg->force != 0;
+    st->lock_fd = -1;
     st->quiet = cfg->quiet != 0;
     st->np = cfg->n_params;
     st->nm = cfg->n_metrics;
@@ -182,10 +188,20 @@ tm_status tm_study_create(const tm_study_config *cfg, tm_study **out, tm_error *
     st->crit = calloc(st->nc + 1, sizeof *st->crit);
     st->dir = dup_str(cfg->out_dir);
     st->fingerprint = dup_str(cfg->fingerprint);
-    if (!st->pnames || !st->dists || !st->mnames || !st->crit || !st->dir || !st->fingerprint) {
+    size_t nextra = 0;
+    while (cfg->extra_files && cfg->extra_files[nextra])
+        nextra++;
+    st->extra = calloc(nextra + 1, sizeof *st->extra);
+    if (!st->pnames || !st->dists || !st->mnames || !st->crit || !st->dir || !st->fingerprint ||
+        !st->extra) {
         tm_study_free(st);
         return tm_error_set(err, TM_ENOMEM, "out of memory");
     }
+    for (size_t k = 0; k < nextra; k++)
+        if (!(st->extra[k] = strdup(cfg->extra_files[k]))) {
+            tm_study_free(st);
+            return tm_error_set(err, TM_ENOMEM, "out of memory");
+        }
     for (size_t j = 0; j < st->np; j++) {
         st->pnames[j] = dup_str(cfg->param_names[j]);
         tm_dist_make(cfg->param_dists[j].kind, cfg->param_dists[j].p, &st->dists[j], NULL);
@@ -380,6 +396,10 @@ static char *summarise(mc_run *r, uint64_t n, const tm_study_result *res, tm_err
 static void run_free(mc_run *r)
 {
     mc_outputs_close(r);
+    if (r->dir_fd >= 0)
+        close(r->dir_fd);
+    r->dir_fd = -1;
+    pthread_mutex_destroy(&r->jmu);
     for (size_t i = 0; i < r->nfails; i++)
         free(r->fails[i].msg);
     free(r->fails);
@@ -410,8 +430,9 @@ tm_status tm_study_run(tm_study *st, tm_study_result *res, tm_error *err)
     mc_run run, *r = &run;
     memset(r, 0, sizeof *r);
     r->st = st;
-    r->csv_fd = r->fail_fd = -1;
+    r->csv_fd = r->fail_fd = r->dir_fd = -1;
     pthread_mutex_init(&r->mu, NULL);
+    pthread_mutex_init(&r->jmu, NULL);
     pthread_condattr_t ca;
     pthread_condattr_init(&ca);
     pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
@@ -428,6 +449,26 @@ tm_status tm_study_run(tm_study *st, tm_study_result *res, tm_error *err)
     }
     int local = mc_mpi_local_ranks(r);
     r->threads = st->threads ? st->threads : mc_default_threads(local);
+
+    /* the results of every trial must fit before anything is written (with target_ci the
+     * trial count is a limit: each checkpoint is checked as it comes, scheduler.c) */
+    s = TM_OK;
+    if (r->rank == 0 && st->target_ci <= 0) {
+        uint64_t need = mc_result_bytes(st, st->trials), have = mc_memory_limit();
+        if (need > have)
+            s = tm_error_set(err, TM_ENOMEM, "out of memory: the results of %llu trials need "
+                             "%.0f MiB on rank 0 (%llu bytes a trial: 8 x %zu metrics + 33, "
+                             "docs/montecarlo.md §7), over the %.0f MiB this process may "
+                             "use: run fewer trials, or stop early at a target CI",
+                             (unsigned long long)st->trials, (double)need / 1048576.0,
+                             (unsigned long long)mc_result_bytes(st, 1), st->nm,
+                             (double)have / 1048576.0);
+    }
+    s = mc_mpi_share_status(r, s, err);
+    if (s != TM_OK) {
+        run_free(r);
+        return s;
+    }
 
     /* workers first: a failing worker_create leaves no files behind */
     tm_error werr;
@@ -446,6 +487,7 @@ tm_status tm_study_run(tm_study *st, tm_study_result *res, tm_error *err)
     if (s != TM_OK) {
         mc_workers_stop(r);
         run_free(r);
+        mc_lock_release(st);
         return s;
     }
     r->total_threads = mc_mpi_total_threads(r);
@@ -506,5 +548,9 @@ tm_status tm_study_run(tm_study *st, tm_study_result *res, tm_error *err)
     }
     s = mc_mpi_share_result(r, res, s, err);
     run_free(r);
+    /* a completed study keeps its directory locked until tm_study_free (the caller writes
+     * trajectories and figures); anything else leaves nothing more to write */
+    if (s != TM_OK)
+        mc_lock_release(st);
     return s;
 }

@@ -23,6 +23,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #define MAXM TM_VSTUDY_MAX_MANEUVERS
 
@@ -79,6 +80,16 @@ void tm_vstudy_options_init(tm_vstudy_options *o)
     memset(o, 0, sizeof *o);
     o->threads = -1;
     o->target_ci = -1.0;
+}
+
+/* The trajectories (tm_vstudy_replay_write) and the figures of output/studyfig.c and
+ * tm_figures_road (docs/figures.md): what `terramc run` writes besides the engine's files. */
+static const char *const vs_files[] = {"trajectory_*.csv", "trajectories.png", "trajectories_*.png",
+                                       "*_hist.png", "heightmap.png", "psd.png", NULL};
+
+const char *const *tm_vstudy_files(void)
+{
+    return vs_files;
 }
 
 /* ------------------------------------------------------------------ trials */
@@ -200,9 +211,10 @@ static int study_num(const tm_config *cfg, const char *key, int whole, double lo
 
 static tm_status check_options(const tm_vstudy_options *o, tm_error *err)
 {
-    if (o->trials < 0)
-        return tm_error_set(err, TM_EINVAL, "options: trials = %lld is not valid: give at least "
-                            "1 trial, or 0 for [study] trials", (long long)o->trials);
+    if (o->trials < 0 || o->trials > TM_MC_MAX_TRIALS)
+        return tm_error_set(err, TM_EINVAL, "options: trials = %lld is not valid: give 1 .. %d "
+                            "trials, or 0 for [study] trials", (long long)o->trials,
+                            TM_MC_MAX_TRIALS);
     if (o->threads < -1 || o->threads > 4096)
         return tm_error_set(err, TM_EINVAL, "options: threads = %d is not valid: give 0 (every "
                             "core) .. 4096, or -1 for [study] threads", o->threads);
@@ -224,7 +236,7 @@ static tm_status read_study_section(tm_vstudy *vs, int64_t *trials, int *threads
     double v;
     int r;
     if (*trials == 0) {
-        if ((r = study_num(cfg, "trials", 1, 1, 1e9, 0, "give a whole number in [1, 1e9]", &v, err)) < 0)
+        if ((r = study_num(cfg, "trials", 1, 1, TM_MC_MAX_TRIALS, 0, "give a whole number in [1, 1000000000]", &v, err)) < 0)
             return TM_EINVAL;
         *trials = r ? (int64_t)v : 0;
     }
@@ -451,6 +463,8 @@ static tm_status create(tm_vstudy *vs, const tm_config *cfg, tm_error *err)
     sc.criteria = vs->crit;
     sc.out_dir = vs->out_dir;
     sc.resume = o->resume;
+    sc.force = o->force;
+    sc.extra_files = vs_files;
     sc.target_ci = target;
     sc.quiet = o->quiet;
     sc.progress = o->quiet ? NULL : o->progress_stream;
@@ -723,13 +737,29 @@ tm_status tm_vstudy_write_trajectories(const tm_vstudy *vs, tm_vstudy_replay *rp
     tm_vstudy_replay *use = rp ? rp : own;
     tm_status first = TM_OK;
     tm_error e;
-    for (uint64_t i = n; i-- > 0;) {
+    for (uint64_t i = n; i-- > 0 && first == TM_OK;) {
         tm_vstudy_replay_run(use, i, 1, NULL); /* a failed manoeuvre has no trajectory */
-        if ((s = tm_vstudy_replay_write(use, vs->out_dir, &e)) != TM_OK && first == TM_OK) {
+        if ((s = tm_vstudy_replay_write(use, vs->out_dir, &e)) != TM_OK) {
             first = s;
             if (err)
                 *err = e;
         }
+    }
+    if (first != TM_OK) {
+        /* all or nothing: remove the trajectories of this call (those of trials above the
+         * failing one, and any of its manoeuvres written before the error) */
+        for (uint64_t i = 0; i < n; i++)
+            for (size_t m = 0; m < vs->n_setups; m++) {
+                char path[4096];
+                if (vs->n_setups > 1)
+                    snprintf(path, sizeof path, "%s/trajectory_%s_%llu.csv", vs->out_dir,
+                             tm_trial_setup_maneuver(vs->setups[m])->name, (unsigned long long)i);
+                else
+                    snprintf(path, sizeof path, "%s/trajectory_%llu.csv", vs->out_dir,
+                             (unsigned long long)i);
+                unlink(path);
+            }
+        /* rp still holds the failing trial's replay; the caller draws nothing more */
     }
     tm_vstudy_replay_free(own);
     return first;

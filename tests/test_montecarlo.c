@@ -573,8 +573,9 @@ static void test_config_errors(void **state)
     } while (0)
     tm_dist neg = dd;
     neg.p[1] = -2;
-    BAD(c.trials = 0, "trials = 0 must be at least 1");
+    BAD(c.trials = 0, "trials = 0 is out of range (valid: 1 .. 1000000000)");
     BAD(c.trials = -5, "trials = -5");
+    BAD(c.trials = (int64_t)TM_MC_MAX_TRIALS + 1, "trials = 1000000001 is out of range");
     BAD(c.threads = -1, "threads = -1");
     BAD(c.param_dists = &neg, "sd = -2");
     BAD(c.metric_names = dup, "'x' is used twice");
@@ -605,7 +606,8 @@ static void test_config_errors(void **state)
     tm_error e;
     assert_int_equal(tm_study_create(&c, &st, &e), TM_OK);
     tm_study_result res;
-    assert_int_equal(tm_study_run(st, &res, &e), TM_EIO);
+    /* a path that cannot be used is bad input (TM_EIO is for a failing machine) */
+    assert_int_equal(tm_study_run(st, &res, &e), TM_EINVAL);
     assert_non_null(strstr(e.message, sub));
     assert_int_equal(tm_study_run(st, &res, &e), TM_EINVAL); /* a study runs once */
     tm_study_free(st);

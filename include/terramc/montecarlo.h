@@ -178,6 +178,11 @@ typedef struct tm_pass_rate {
 
 /* ---------------------------------------------------------------- the study engine */
 
+/** Most trials a study may run (tm_study_config.trials, [study] trials, --trials). */
+#define TM_MC_MAX_TRIALS 1000000000
+/** The lock file a running study holds in its output directory (flock, its pid inside). */
+#define TM_STUDY_LOCK_FILE ".terramc.lock"
+
 /**
  * Per-worker state: called once in each worker thread before its first trial (e.g. to create
  * solver memory), freed by worker_free in the same thread after its last. Both may be NULL
@@ -228,7 +233,8 @@ typedef void (*tm_study_progress_fn)(void *user, const tm_study_progress *progre
  *  are copied by tm_study_create() (the caller keeps ownership). */
 typedef struct tm_study_config {
     uint64_t seed;          /**< study seed (key word 0 of every stream) */
-    int64_t trials;         /**< number of trials (with target_ci: the limit), >= 1 */
+    int64_t trials;         /**< number of trials (with target_ci: the limit), in
+                                 [1, TM_MC_MAX_TRIALS] */
     int threads;            /**< worker threads per rank; 0 = every core available to the
                                  process (shared among the ranks of a node) */
     size_t n_params;        /**< drawn parameters, <= TM_MC_MAX_PARAMS */
@@ -241,6 +247,12 @@ typedef struct tm_study_config {
     const char *const *criteria;     /**< "metric op value" texts */
     const char *out_dir;    /**< output directory (created when missing, parents too) */
     int resume;             /**< nonzero: keep the trials already in out_dir/trials.csv */
+    int force;              /**< nonzero: replace a study already in out_dir (its files are
+                                 removed first; other files are never touched) */
+    const char *const *extra_files; /**< NULL or a NULL-terminated list of fnmatch(3)
+                                 patterns of the other files the caller writes into out_dir
+                                 (trajectories, figures): they count as the study's files
+                                 (docs/montecarlo.md §6) */
     double target_ci;       /**< stop when the relative 95 % CI half-width of the primary
                                  metric's mean is below this (0 = run every trial) */
     int64_t batch;          /**< target_ci checkpoint step (0 = 100; docs §3) */
@@ -258,7 +270,8 @@ typedef struct tm_study_config {
 } tm_study_config;
 
 /** Defaults: seed 1, 1000 trials, threads 0, no parameters, no metrics (set them), no
- *  criteria, out_dir "mc-output", no resume, target_ci 0, batch 0, not quiet, no progress. */
+ *  criteria, out_dir "mc-output", no resume, no force, no extra files, target_ci 0, batch 0,
+ *  not quiet, no progress. */
 void tm_study_config_init(tm_study_config *cfg);
 
 /** A validated study (configuration copied, criteria parsed). */
@@ -266,13 +279,15 @@ typedef struct tm_study tm_study;
 
 /**
  * Validate cfg and copy it. TM_EINVAL, with a message naming the field, the value and the
- * valid range, for: trials < 1, threads < 0, more than TM_MC_MAX_PARAMS parameters, no metric,
+ * valid range, for: trials outside [1, TM_MC_MAX_TRIALS], threads < 0, more than
+ * TM_MC_MAX_PARAMS parameters, no metric,
  * an empty, duplicate or reserved (trial, seed, status) name or one holding whitespace or any
  * of , " < > =, an invalid distribution, an unknown primary metric, a bad criterion,
  * target_ci < 0 or not finite, batch < 0, an empty out_dir, no trial function. Nothing is
  * written.
  */
 tm_status tm_study_create(const tm_study_config *cfg, tm_study **study, tm_error *err);
+/** Free the study and release its output directory's lock (removing the lock file). */
 void tm_study_free(tm_study *study);
 
 /**
@@ -300,15 +315,32 @@ typedef struct tm_study_result {
 } tm_study_result;
 
 /**
- * Run the study: create out_dir, check or start the resume state, run the trials on the
- * worker threads (and ranks), append trials.csv and failures.csv as trials finish, and write
- * summary.json and the sorted failures.csv at the end. Returns TM_OK when the study completed
- * (failed trials included: see result->failed and exit_code), TM_EINVAL for a refused resume
- * (different fingerprint, seed, parameters or metrics) or when launched by mpirun without
- * tm_mpi_init(), TM_EIO for an unwritable directory or file, TM_ECANCELED after
- * tm_study_cancel() (result->ok and ->failed then count the trials finished so far, and
- * result->trials their sum), or the status of a failing worker_create. Under MPI every rank must call it with the same configuration; every rank
- * returns the same status and result. A study may be run once.
+ * Run the study: create out_dir, lock it, check or start the resume state, run the trials on
+ * the worker threads (and ranks), append trials.csv and failures.csv as trials finish, and
+ * write summary.json and the sorted failures.csv at the end.
+ *
+ * The output directory (docs/montecarlo.md §6): rank 0 takes an exclusive flock(2) on
+ * out_dir/TM_STUDY_LOCK_FILE (its pid written inside) and holds it until tm_study_free(), so
+ * that the caller's trajectories and figures are written under it too; a second study on the
+ * same directory gets TM_EINVAL naming the holder's pid. A directory that already holds files
+ * of a study (study.json, trials.csv, failures.csv, summary.json or a name matching
+ * extra_files) is refused with TM_EINVAL unless resume (finish it) or force (remove those
+ * files, then start afresh) is set; other files are never touched. The journals are opened
+ * with O_NOFOLLOW (a symbolic link in their place is refused) and created with O_EXCL.
+ *
+ * Returns TM_OK when the study completed (failed trials included: see result->failed and
+ * exit_code); TM_EINVAL for bad input: a refused resume (different fingerprint, seed,
+ * parameters or metrics), a directory that is in use, holds another study, cannot be created
+ * or written (permission, read-only file system, not a directory), a journal that is a link,
+ * or mpirun without tm_mpi_init(); TM_EFORMAT for resume data that is not a study's
+ * (study.json not JSON, a row of trials.csv that does not parse); TM_ENOMEM when the results
+ * of `trials` trials (8 x metrics + 33 bytes each, docs §7) exceed the memory available to the
+ * process (checked before anything is written) or an allocation fails; TM_EIO for a read or
+ * write that failed (a full disk: "No space left on device"; the journals then end at their
+ * last complete row and the study resumes); TM_ECANCELED after tm_study_cancel()
+ * (result->ok and ->failed then count the trials finished so far, and result->trials their
+ * sum); or the status of a failing worker_create. Under MPI every rank must call it with the
+ * same configuration; every rank returns the same status and result. A study may be run once.
  */
 tm_status tm_study_run(tm_study *study, tm_study_result *result, tm_error *err);
 

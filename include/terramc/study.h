@@ -40,8 +40,8 @@ extern "C" {
 
 /** Overrides of the INI's [study] section. Fill with tm_vstudy_options_init(). */
 typedef struct tm_vstudy_options {
-    int64_t trials;        /**< number of trials (with target_ci: the limit) [trials], >= 1;
-                                0 = [study] trials, else 1000 */
+    int64_t trials;        /**< number of trials (with target_ci: the limit) [trials], in
+                                [1, TM_MC_MAX_TRIALS]; 0 = [study] trials, else 1000 */
     int threads;           /**< worker threads per rank [threads], 0 = every core, <= 4096;
                                 -1 = [study] threads, else 0 */
     int seed_set;          /**< nonzero: use `seed`; 0 = [study] seed, else the trial seed */
@@ -50,6 +50,8 @@ typedef struct tm_vstudy_options {
                                 "study-out" */
     int resume;            /**< nonzero: finish the study already in out_dir (same INI and
                                 seed; docs/montecarlo.md §8) */
+    int force;             /**< nonzero: replace a study already in out_dir (its files —
+                                tm_vstudy_files() — are removed first, nothing else) */
     double target_ci;      /**< stop when the relative 95 % CI half-width of the primary
                                 metric is below this [-], in (0, 1); 0 = run every trial;
                                 -1 = [study] target_ci, else 0 */
@@ -59,8 +61,14 @@ typedef struct tm_vstudy_options {
 } tm_vstudy_options;
 
 /** Defaults: everything from the INI (trials 0, threads -1, seed_set 0, target_ci -1),
- *  out_dir NULL, no resume, not quiet, no progress stream. */
+ *  out_dir NULL, no resume, no force, not quiet, no progress stream. */
 void tm_vstudy_options_init(tm_vstudy_options *opts);
+
+/** The files a vehicle study writes into its directory besides the engine's (study.json,
+ *  trials.csv, failures.csv, summary.json): fnmatch(3) patterns of the trajectories and of
+ *  the figures `terramc run` draws (docs/montecarlo.md §6), NULL-terminated. A directory
+ *  holding any of them is refused unless resume or force is set. */
+const char *const *tm_vstudy_files(void);
 
 /** A vehicle study: set-ups of its manoeuvres, drawn parameters, metrics, the engine. */
 typedef struct tm_vstudy tm_vstudy;
@@ -80,10 +88,12 @@ void tm_vstudy_free(tm_vstudy *vs);
 
 /**
  * Run the study (once): trials.csv, failures.csv, summary.json in the output directory, as
- * tm_study_run(). progress (may be NULL) is called with user on rank 0 from this thread
- * (tm_study_progress_fn). Returns TM_OK when the study completed (failed trials included:
- * result->failed, result->exit_code 3), TM_ECANCELED after tm_vstudy_cancel() (the directory
- * is resumable: create the study again with resume set), or tm_study_run()'s errors.
+ * tm_study_run() (which locks the directory until tm_vstudy_free and refuses one holding
+ * another study's files unless resume or force is set). progress (may be NULL) is called with
+ * user on rank 0 from this thread (tm_study_progress_fn). Returns TM_OK when the study
+ * completed (failed trials included: result->failed, result->exit_code 3), TM_ECANCELED after
+ * tm_vstudy_cancel() (the directory is resumable: create the study again with resume set), or
+ * tm_study_run()'s errors.
  */
 tm_status tm_vstudy_run(tm_vstudy *vs, tm_study_progress_fn progress, void *user,
                         tm_study_result *result, tm_error *err);
@@ -176,8 +186,10 @@ tm_status tm_vstudy_replay_write(const tm_vstudy_replay *rp, const char *dir, tm
  * trajectories into the output directory (tm_vstudy_replay_write; a failed trial has none),
  * so which files exist does not depend on threads, ranks or scheduling. rp: the workspace to
  * use (NULL: a temporary one); on return it holds trial 0's replay (for its road, e.g.
- * tm_figures_road). Returns the first write error after trying every trial; TM_EINVAL
- * before a completed run.
+ * tm_figures_road). All or nothing: on the first write error (TM_EIO, e.g. "No space left on
+ * device") the trajectories written by this call are removed again and the error is
+ * returned (the summary stands; a resume of the complete study writes them again);
+ * TM_EINVAL before a completed run.
  */
 tm_status tm_vstudy_write_trajectories(const tm_vstudy *vs, tm_vstudy_replay *rp,
                                        tm_error *err);
