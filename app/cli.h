@@ -11,8 +11,26 @@
 #include "terramc/terrain.h"
 #include "terramc/vehicle.h"
 
-/** Exit statuses of the terramc command. */
-enum { TM_EXIT_OK = 0, TM_EXIT_FAIL = 1, TM_EXIT_USAGE = 2, TM_EXIT_PARTIAL = 3 };
+/** Exit statuses of the terramc command (README "Exit status"): 0 ok; 1 a failure of the
+ *  machine (I/O error, a full disk, out of memory); 2 bad input (nothing written); 3 trial,
+ *  run: the simulation ran and some trials failed (recorded); 128 + the signal (130 for
+ *  SIGINT, 143 for SIGTERM): run was interrupted, the study is resumable. */
+enum { TM_EXIT_OK = 0, TM_EXIT_FAIL = 1, TM_EXIT_USAGE = 2, TM_EXIT_PARTIAL = 3,
+       TM_EXIT_SIGNAL = 128 };
+
+/** The exit status of a library failure: bad input (TM_EINVAL, TM_EFORMAT, TM_ELIMIT) is 2,
+ *  a cancel 130, a failure of the machine (TM_EIO, TM_ENOMEM) or anything else 1. */
+static inline int cli_exit_for(tm_status s)
+{
+    switch (s) {
+    case TM_OK: return TM_EXIT_OK;
+    case TM_EINVAL:
+    case TM_EFORMAT:
+    case TM_ELIMIT: return TM_EXIT_USAGE;
+    case TM_ECANCELED: return TM_EXIT_SIGNAL + 2;
+    default: return TM_EXIT_FAIL;
+    }
+}
 
 /** Print "terramc CMD: message" on stderr. */
 void cli_error(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -42,6 +60,23 @@ int cmd_mesh(int argc, char **argv);
 int cmd_trial(int argc, char **argv);
 int cmd_run(int argc, char **argv);
 int cmd_plot(int argc, char **argv);
+
+/* ---- staging the files of a command that writes a directory (outdir.c) */
+/** Exit status for a failed use of an output path with errno e: 1 when the machine failed
+ *  (ENOSPC, EDQUOT, EIO, ENOMEM, EMFILE, ENFILE), else 2 (permission, read-only, not a
+ *  directory, ...: a path that cannot be used). */
+int cli_errno_exit(int e);
+/** A fresh private directory parent/.NAME.XXXXXX (permissions as mkdir's) into stage;
+ *  -1 with errno. */
+int cli_stage_create(const char *parent, const char *name, char *stage, size_t len);
+/** Remove stage and every file in it. */
+void cli_stage_remove(const char *stage);
+/** 1 when a regular file of stage has a namesake (of any type) in dir (its name in name). */
+int cli_stage_clash(const char *stage, const char *dir, char *name, size_t len);
+/** Rename every regular file of stage into dir; -1 with errno and the failing path. */
+int cli_stage_commit(const char *stage, const char *dir, char *failed, size_t len);
+/** Replace the stage path in a message by dir (the user knows no staging directory). */
+void cli_unstage_paths(char *msg, size_t len, const char *stage, const char *dir);
 
 /** Parse --fig-size WxH (checked by tm_fig_check_size); -1 with a message on failure. */
 int cli_fig_size(const char *cmd, const char *s, int *w, int *h);

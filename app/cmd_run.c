@@ -8,12 +8,16 @@
 #include "terramc/output.h"
 #include "terramc/study.h"
 
+#include <errno.h>
 #include <getopt.h>
+#include <signal.h>
+#include <stdlib.h>
 #include <stdio.h>
+#include <string.h>
 
 const char *const cli_help_run =
     "usage: terramc run FILE.ini [--trials N] [--threads T] [--seed S] [--set section.key=value]...\n"
-    "                   [--out DIR] [--resume] [--target-ci REL] [--quiet] [--no-figures]\n"
+    "                   [--out DIR] [--resume | --force] [--target-ci REL] [--quiet] [--no-figures]\n"
     "                   [--fig-size WxH]\n"
     "\n"
     "Run a Monte Carlo study of seeded trials (docs/montecarlo.md). Under `mpirun -np K` the\n"
@@ -26,12 +30,17 @@ const char *const cli_help_run =
     "                  metrics are then named turn_front.radius_mean_m, ...)\n"
     "                  Numeric values may be normal(m, sd), uniform(lo, hi),\n"
     "                  truncnormal(m, sd, lo, hi) or lognormal(mu, sigma).\n"
-    "  --trials N      number of trials (with --target-ci: the limit)\n"
+    "  --trials N      number of trials, 1 .. 1000000000 (with --target-ci: the limit); the\n"
+    "                  results take 8 x metrics + 33 bytes a trial on rank 0\n"
     "  --threads T     worker threads per rank (0 = every core; default)\n"
     "  --seed S        study seed\n"
     "  --set S.K=V     override one INI value (repeatable)\n"
-    "  --out DIR       output directory (default study-out)\n"
+    "  --out DIR       output directory (default study-out); locked while the study runs\n"
+    "                  (DIR/.terramc.lock), refused when it holds another study's files\n"
     "  --resume        finish an interrupted study in DIR (same INI and seed)\n"
+    "  --force         replace the study in DIR: its files (study.json, trials.csv,\n"
+    "                  failures.csv, summary.json, trajectory_*.csv, the figures) are\n"
+    "                  removed first; no other file in DIR is touched\n"
     "  --target-ci REL add trials until the relative 95 % CI half-width of the primary\n"
     "                  metric is below REL\n"
     "  --quiet         no progress on stderr\n"
@@ -41,11 +50,13 @@ const char *const cli_help_run =
     "\n"
     "Writes DIR/trials.csv, DIR/failures.csv, DIR/summary.json, then the figures\n"
     "(docs/figures.md; redraw them with `terramc plot DIR`). Exit status: 0 all trials ok,\n"
-    "3 some failed, 2 bad input (nothing written), 1 other failure (also: a figure could\n"
-    "not be written; the numeric results are kept).\n";
+    "3 some failed, 2 bad input (nothing written; also a corrupt or different study in DIR),\n"
+    "1 a failure of the machine (I/O error, a full disk, out of memory; the journals stay\n"
+    "resumable; a trajectory or figure that could not be written: the summary is kept),\n"
+    "130 / 143 interrupted by SIGINT / SIGTERM (finish with --resume).\n";
 
 enum { OPT_TRIALS = 256, OPT_THREADS, OPT_SEED, OPT_SET, OPT_OUT, OPT_RESUME, OPT_TARGET,
-       OPT_QUIET, OPT_HELP, OPT_NOFIG, OPT_FIGSIZE };
+       OPT_QUIET, OPT_HELP, OPT_NOFIG, OPT_FIGSIZE, OPT_FORCE };
 
 static const struct option run_options[] = {
     {"trials", required_argument, NULL, OPT_TRIALS}, {"threads", required_argument, NULL, OPT_THREADS},
@@ -53,7 +64,8 @@ static const struct option run_options[] = {
     {"out", required_argument, NULL, OPT_OUT},       {"resume", no_argument, NULL, OPT_RESUME},
     {"target-ci", required_argument, NULL, OPT_TARGET}, {"quiet", no_argument, NULL, OPT_QUIET},
     {"help", no_argument, NULL, OPT_HELP},           {"no-figures", no_argument, NULL, OPT_NOFIG},
-    {"fig-size", required_argument, NULL, OPT_FIGSIZE}, {NULL, 0, NULL, 0}
+    {"fig-size", required_argument, NULL, OPT_FIGSIZE}, {"force", no_argument, NULL, OPT_FORCE},
+    {NULL, 0, NULL, 0}
 };
 
 static const char *CMD = "run";
@@ -71,15 +83,54 @@ static int draw_figures(const tm_vstudy *vs, const tm_vstudy_replay *rp, int w, 
     int nroad = 0, n = 0; /* the message counts the study's figures */
     const char *out = tm_vstudy_out_dir(vs);
     if (rp && tm_vstudy_replay_status(rp, NULL) == TM_OK &&
-        tm_figures_road(out, tm_vstudy_replay_road(rp), tm_trial_setup_road(tm_vstudy_setup(vs, 0)), w, h, &nroad, &err) != TM_OK)
+        tm_figures_road(out, tm_vstudy_replay_road(rp), tm_trial_setup_road(tm_vstudy_setup(vs, 0)), w, h, &nroad, &err) != TM_OK) {
         cli_error(CMD, "figure: %s (the numeric results are written)", err.message);
+        return TM_EXIT_FAIL;
+    }
     if (tm_figures_study(out, w, h, &n, &err) != TM_OK) {
         cli_error(CMD, "figure: %s (the numeric results are written)", err.message);
-        return rc == TM_EXIT_OK ? TM_EXIT_FAIL : rc;
+        return TM_EXIT_FAIL;
     }
     if (!quiet)
         fprintf(stderr, "terramc run: wrote %d figure(s) into %s\n", n, out);
     return rc;
+}
+
+/* --trials: decimal digits only, 1 .. TM_MC_MAX_TRIALS. */
+static int parse_trials(const char *s, int64_t *out)
+{
+    if (!(s[0] >= '0' && s[0] <= '9'))
+        return -1;
+    errno = 0;
+    char *end;
+    unsigned long long v = strtoull(s, &end, 10);
+    if (*end || errno || v < 1 || v > (unsigned long long)TM_MC_MAX_TRIALS)
+        return -1;
+    *out = (int64_t)v;
+    return 0;
+}
+
+/* SIGINT / SIGTERM cancel the study (tm_vstudy_cancel is async-signal-safe): the running trials
+ * finish and are journalled, the directory is resumable; a second signal kills (SA_RESETHAND). */
+static tm_vstudy *volatile g_study;
+static volatile sig_atomic_t g_signal;
+
+static void on_signal(int sig)
+{
+    g_signal = sig;
+    if (g_study)
+        tm_vstudy_cancel(g_study);
+}
+
+static void catch_signals(int on)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on ? on_signal : SIG_DFL;
+    sa.sa_flags = on ? SA_RESETHAND : 0;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
 }
 
 int cmd_run(int argc, char **argv)
@@ -96,11 +147,9 @@ int cmd_run(int argc, char **argv)
     while ((c = getopt_long(argc, argv, ":", run_options, NULL)) != -1) {
         switch (c) {
         case OPT_TRIALS:
-            if (cli_size(CMD, "--trials", optarg, &n))
-                return TM_EXIT_USAGE;
-            if (n < 1)
-                USAGE("--trials %s is not valid: give at least 1 trial", optarg);
-            o.trials = (int64_t)n;
+            if (parse_trials(optarg, &o.trials) != 0)
+                USAGE("--trials %s is out of range: give a whole number in [1, %d]", optarg,
+                      TM_MC_MAX_TRIALS);
             break;
         case OPT_THREADS:
             if (optarg[0] == '-')
@@ -123,6 +172,7 @@ int cmd_run(int argc, char **argv)
             break;
         case OPT_OUT: o.out_dir = optarg; break;
         case OPT_RESUME: o.resume = 1; break;
+        case OPT_FORCE: o.force = 1; break;
         case OPT_TARGET:
             if (cli_double(CMD, "--target-ci", optarg, &o.target_ci))
                 return TM_EXIT_USAGE;
@@ -144,6 +194,8 @@ int cmd_run(int argc, char **argv)
     }
     if (optind + 1 != argc)
         USAGE("give exactly one INI file; see 'terramc help run'");
+    if (o.resume && o.force)
+        USAGE("give --resume (finish the study in the directory) or --force (replace it), not both");
     tm_config *cfg = cli_load_config(CMD, argv[optind], sets, nsets);
     if (!cfg)
         return TM_EXIT_USAGE;
@@ -155,21 +207,42 @@ int cmd_run(int argc, char **argv)
     tm_config_free(cfg);
     if (st != TM_OK) {
         cli_error(CMD, "%s", err.message);
-        return st == TM_ENOMEM ? TM_EXIT_FAIL : TM_EXIT_USAGE;
+        return cli_exit_for(st);
     }
     int rc;
-    if ((st = tm_vstudy_run(vs, NULL, NULL, &res, &err)) != TM_OK) {
+    g_signal = 0;
+    g_study = vs;
+    catch_signals(1);
+    st = tm_vstudy_run(vs, NULL, NULL, &res, &err);
+    catch_signals(0);
+    g_study = NULL;
+    if (st == TM_ECANCELED) {
+        int sig = g_signal ? (int)g_signal : SIGINT;
+        cli_error(CMD, "interrupted by %s: %s (--resume)", sig == SIGTERM ? "SIGTERM" : "SIGINT",
+                  err.message);
+        rc = TM_EXIT_SIGNAL + sig;
+    } else if (st != TM_OK) {
         cli_error(CMD, "%s", err.message);
-        rc = (st == TM_EINVAL || st == TM_EIO) ? TM_EXIT_USAGE : TM_EXIT_FAIL;
+        rc = cli_exit_for(st);
     } else {
         if (!o.quiet && tm_mpi_rank() == 0)
             fprintf(stderr, "terramc run: %llu trials (%llu ok, %llu failed) in %.1f s on %d thread(s) x %d rank(s); wrote %s/summary.json\n",
                     (unsigned long long)res.trials, (unsigned long long)res.ok, (unsigned long long)res.failed,
                     res.wall_s, res.threads, res.ranks, o.out_dir);
-        /* trajectories are best effort (a failure leaves the numeric results, as before) */
-        if (tm_mpi_rank() == 0 && tm_vstudy_replay_create(vs, &rp, &err) == TM_OK)
-            tm_vstudy_write_trajectories(vs, rp, &err);
         rc = res.exit_code;
+        /* the trajectories of the first trials (all or none), then the figures; a failure
+         * keeps the summary and is a failure of the machine (exit 1) */
+        if (tm_mpi_rank() == 0) {
+            st = tm_vstudy_replay_create(vs, &rp, &err);
+            if (st == TM_OK)
+                st = tm_vstudy_write_trajectories(vs, rp, &err);
+            if (st != TM_OK) {
+                cli_error(CMD, "cannot write the trajectories: %s (the summary is written; "
+                          "--resume writes them again)", err.message);
+                rc = TM_EXIT_FAIL;
+                figures = 0;
+            }
+        }
         if (figures && tm_mpi_rank() == 0)
             rc = draw_figures(vs, rp, fig_w, fig_h, o.quiet, rc);
     }
