@@ -11,6 +11,7 @@
  */
 #include "terramc/output.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -33,8 +34,10 @@ tm_rgb tm_palette(size_t i)
 tm_status tm_write_bytes(FILE *fp, const unsigned char *buf, size_t len, const char *what,
                          tm_error *err)
 {
+    errno = 0;
     if (fwrite(buf, 1, len, fp) != len || fflush(fp) != 0)
-        return tm_error_set(err, TM_EIO, "cannot write %s", what);
+        return tm_error_set(err, TM_EIO, "cannot write %s: %s", what,
+                            errno ? strerror(errno) : "write error");
     return TM_OK;
 }
 
