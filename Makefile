@@ -67,7 +67,12 @@ $(filter $(BUILD)/obj/vehicle/%,$(LIB_OBJ)): vehicle/vehicle_internal.h vehicle/
 $(filter $(BUILD)/obj/output/%,$(LIB_OBJ)): $(wildcard output/*.h)
 # helper programs of the Monte Carlo tests (tests/mc_*.c), built before the tests
 MC_HELPERS := $(patsubst tests/%.c,$(BUILD)/tests/%,$(wildcard tests/mc_*.c))
-$(TESTS): | $(MC_HELPERS)
+# the full-disk shim (LD_PRELOAD; tests/enospc_shim.c), never instrumented
+ENOSPC_SHIM := $(BUILD)/tests/enospc_shim.so
+$(ENOSPC_SHIM): tests/enospc_shim.c
+	@mkdir -p $(dir $@)
+	$(CC) -std=gnu11 -O2 -g $(WARN) -fPIC -shared -o $@ $< -ldl -lpthread
+$(TESTS): | $(MC_HELPERS) $(ENOSPC_SHIM)
 $(BUILD)/tests/test_montecarlo: tests/mc_driver.c
 # ------------------------------------------------------------------------------------------
 
