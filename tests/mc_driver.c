@@ -13,7 +13,7 @@
  * sleeps sleep_us microseconds when asked (to make a study slow enough to kill) or spins
  * through `work` square roots (CPU load for scaling measurements).
  *
- *   mc_driver --out DIR [--trials N] [--threads T] [--seed S] [--resume] [--target-ci R]
+ *   mc_driver --out DIR [--trials N] [--threads T] [--seed S] [--resume] [--force] [--target-ci R]
  *             [--batch B] [--sleep-us U] [--work N] [--fail-above X] [--fingerprint TEXT] [--quiet]
  *             [--progress] [--fail-worker]
  * Exit status: 0 all trials ok, 3 some failed, 2 bad input or refused resume, 1 other errors.
@@ -42,6 +42,8 @@ typedef struct mc_synth_opts {
     int quiet;
     FILE *progress;
     int fail_worker;
+    int force;
+    const char *const *extra_files;
 } mc_synth_opts;
 
 static void mc_synth_defaults(mc_synth_opts *o)
@@ -146,6 +148,8 @@ static tm_status mc_synth_run(const mc_synth_opts *o, tm_study_result *res, tm_e
     cfg.criteria = mc_synth_criteria;
     cfg.out_dir = o->out;
     cfg.resume = o->resume;
+    cfg.force = o->force;
+    cfg.extra_files = o->extra_files;
     cfg.target_ci = o->target_ci;
     cfg.batch = o->batch;
     cfg.quiet = o->quiet;
@@ -207,6 +211,8 @@ int main(int argc, char **argv)
             takes = 0;
             if (!strcmp(a, "--resume"))
                 o.resume = 1;
+            else if (!strcmp(a, "--force"))
+                o.force = 1;
             else if (!strcmp(a, "--quiet"))
                 o.quiet = 1;
             else if (!strcmp(a, "--progress")) {
@@ -228,7 +234,7 @@ int main(int argc, char **argv)
     if (s != TM_OK) {
         if (rank == 0)
             fprintf(stderr, "mc_driver: %s\n", err.message);
-        return s == TM_EINVAL ? 2 : 1;
+        return s == TM_EINVAL || s == TM_EFORMAT ? 2 : 1;
     }
     if (rank == 0)
         printf("trials %llu ok %llu failed %llu resumed %llu ranks %d threads %d\n",

@@ -9,7 +9,9 @@
  */
 #include "testutil.h"
 
+#include <pthread.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/types.h>
 
 #include "terramc/montecarlo.h"
@@ -919,6 +921,191 @@ static void test_resume_after_kill(void **state)
     free(out);
 }
 
+/* ------------------------------------------------------------------ the output directory */
+
+typedef struct {
+    mc_synth_opts o;
+    tm_status s;
+    tm_error e;
+} bg_study;
+
+static void *bg_run(void *arg)
+{
+    bg_study *b = arg;
+    tm_study_result r;
+    b->s = mc_synth_run(&b->o, &r, &b->e);
+    return NULL;
+}
+
+/* Another study's directory is refused unless resume or force; force removes the study's
+ * files (its own and the extra patterns) and nothing else; a journal that is a link is never
+ * written through; a running study holds the directory's lock. */
+static void test_directory_rules(void **state)
+{
+    (void)state;
+    char d[512], p[1100];
+    mc_synth_opts o;
+    tm_study_result r;
+    tm_error e;
+    opts(&o, d, sizeof d, "dir", 40, 2, INFINITY);
+    run_ok(&o, &r);
+    char *before = file_in(d, "summary.json");
+    snprintf(p, sizeof p, "%s/.terramc.lock", d);
+    assert_false(tu_exists(p)); /* released (and removed) by tm_study_free */
+    /* the same directory again, without resume: refused, nothing touched */
+    o.seed = 8;
+    assert_int_equal(mc_synth_run(&o, &r, &e), TM_EINVAL);
+    assert_non_null(strstr(e.message, "already holds the files of a study (study.json, trials.csv, failures.csv, ...)"));
+    char *after = file_in(d, "summary.json");
+    assert_string_equal(before, after);
+    free(after);
+    assert_false(tu_exists(p));
+    /* force: the study's files go, others stay; the extra patterns count as the study's */
+    tu_system("echo mine > '%s/notes.txt' && echo old > '%s/x_hist.png' && echo old > '%s/.summary.json.AbC123'", d, d, d);
+    static const char *const extra[] = {"*_hist.png", NULL};
+    o.extra_files = extra;
+    assert_int_equal(mc_synth_run(&o, &r, &e), TM_EINVAL); /* x_hist.png alone would do */
+    o.force = 1;
+    run_ok(&o, &r);
+    after = file_in(d, "summary.json");
+    assert_string_not_equal(before, after); /* seed 8 */
+    free(after);
+    free(before);
+    char *notes = file_in(d, "notes.txt");
+    assert_string_equal(notes, "mine\n");
+    free(notes);
+    snprintf(p, sizeof p, "%s/x_hist.png", d);
+    assert_false(tu_exists(p));
+    snprintf(p, sizeof p, "%s/.summary.json.AbC123", d);
+    assert_false(tu_exists(p)); /* an interrupted atomic write's temporary */
+    o.force = 0;
+    o.extra_files = NULL;
+
+    /* a link in place of a journal: refused; force removes the link, not its target */
+    char l[512];
+    opts(&o, l, sizeof l, "link", 20, 1, INFINITY);
+    tu_system("mkdir '%s' && echo victim > '%s/victim.txt' && ln -s ../victim.txt '%s/trials.csv'", l, root, l);
+    assert_int_equal(mc_synth_run(&o, &r, &e), TM_EINVAL);
+    o.resume = 1;
+    tu_system("cp '%s/study.json' '%s/'", d, l);
+    o.seed = 8;
+    assert_int_equal(mc_synth_run(&o, &r, &e), TM_EINVAL);
+    assert_non_null(strstr(e.message, "is a symbolic link"));
+    o.resume = 0;
+    o.force = 1;
+    run_ok(&o, &r);
+    char *v = file_in(root, "victim.txt");
+    assert_string_equal(v, "victim\n");
+    free(v);
+    struct stat sb;
+    snprintf(p, sizeof p, "%s/trials.csv", l);
+    assert_int_equal(lstat(p, &sb), 0);
+    assert_true(S_ISREG(sb.st_mode));
+    assert_clean_journal(l, 20);
+
+    /* the lock: a second study on a running study's directory is refused, naming the pid */
+    char k[512];
+    bg_study b;
+    opts(&b.o, k, sizeof k, "locked", 400, 1, INFINITY);
+    b.o.sleep_us = 5000;
+    pthread_t t;
+    assert_int_equal(pthread_create(&t, NULL, bg_run, &b), 0);
+    snprintf(p, sizeof p, "%s/trials.csv", k);
+    for (int i = 0; i < 2000 && count_lines(p) < 2; i++)
+        usleep(5000);
+    opts(&o, k, sizeof k, "locked", 400, 2, INFINITY);
+    o.resume = 1;
+    assert_int_equal(mc_synth_run(&o, &r, &e), TM_EINVAL);
+    char want[128];
+    snprintf(want, sizeof want, "is in use by another study (pid %ld holds", (long)getpid());
+    if (!strstr(e.message, want))
+        fail_msg("'%s' lacks '%s'", e.message, want);
+    assert_int_equal(pthread_join(t, NULL), 0);
+    assert_int_equal(b.s, TM_OK);
+    assert_clean_journal(k, 400); /* no row of the refused study */
+    run_ok(&o, &r);               /* released: the resume finds a complete study */
+    assert_int_equal(r.resumed, 400);
+}
+
+/* Results that cannot fit in the memory the process may use: TM_ENOMEM before anything is
+ * written; with target_ci at the checkpoint that cannot fit (the journals stay resumable). In a
+ * child with RLIMIT_AS = 1 GiB (not under ASan, whose shadow memory needs the address space). */
+static void test_memory_refused(void **state)
+{
+    (void)state;
+#if defined(__SANITIZE_ADDRESS__)
+    skip();
+#else
+    char d1[512], d2[512];
+    mc_synth_opts o1, o2;
+    opts(&o1, d1, sizeof d1, "mem1", 100000000, 1, INFINITY); /* 57 bytes x 1e8 > 1 GiB */
+    opts(&o2, d2, sizeof d2, "mem2", 1000000000, 1, INFINITY);
+    o2.target_ci = 1e-9;
+    o2.batch = 50000000; /* the first checkpoint: 2.9 GB */
+    pid_t pid = fork();
+    assert_true(pid >= 0);
+    if (pid == 0) {
+        struct rlimit rl = {1UL << 30, 1UL << 30};
+        if (setrlimit(RLIMIT_AS, &rl) != 0)
+            _exit(10);
+        tm_study_result r;
+        tm_error e;
+        if (mc_synth_run(&o1, &r, &e) != TM_ENOMEM || !strstr(e.message, "out of memory: the results of 100000000 trials"))
+            _exit(11);
+        if (mc_synth_run(&o2, &r, &e) != TM_ENOMEM || !strstr(e.message, "checkpoint at 50000000 trials"))
+            _exit(12);
+        _exit(0);
+    }
+    int status = 0;
+    waitpid(pid, &status, 0);
+    assert_true(WIFEXITED(status));
+    assert_int_equal(WEXITSTATUS(status), 0);
+    assert_false(tu_exists(d1)); /* refused before anything was written */
+    char p[1100];
+    snprintf(p, sizeof p, "%s/study.json", d2);
+    assert_true(tu_exists(p)); /* a target-ci study that started: resumable */
+    snprintf(p, sizeof p, "%s/summary.json", d2);
+    assert_false(tu_exists(p));
+#endif
+}
+
+/* A disk that fills while the journals grow (tests/enospc_shim.so under the driver, three
+ * threads): exit 1, "No space left on device", the journals end at a complete row, and the
+ * resume gives the summary of an uninterrupted study. */
+static void test_disk_full_journal(void **state)
+{
+    (void)state;
+    char full[512], d[512], shim[512];
+    mc_synth_opts o;
+    tm_study_result r;
+    opts(&o, full, sizeof full, "dfull", 600, 1, 1.8);
+    run_ok(&o, &r);
+    snprintf(d, sizeof d, "%s/diskfull", root);
+    snprintf(shim, sizeof shim, "%s/tests/enospc_shim.so", tu_build());
+    if (!tu_exists(shim))
+        fail_msg("%s not built", shim);
+    int rc = tu_system("ASAN_OPTIONS=verify_asan_link_order=0:$ASAN_OPTIONS LD_PRELOAD='%s' TM_ENOSPC_AFTER=20000 "
+                       "'%s' --out '%s' --trials 600 --threads 3 --fail-above 1.8 --quiet 2>'%s/df.txt'",
+                       shim, driver(), d, root);
+    assert_int_equal(rc, 1);
+    char *msg = file_in(root, "df.txt");
+    assert_non_null(strstr(msg, "No space left on device"));
+    free(msg);
+    char p[1100];
+    snprintf(p, sizeof p, "%s/trials.csv", d);
+    size_t rows = count_lines(p);
+    print_message("the disk filled after %zu rows\n", rows ? rows - 1 : 0);
+    assert_true(rows > 10 && rows < 601);
+    char *t = file_in(d, "trials.csv");
+    assert_true(t[strlen(t) - 1] == '\n'); /* no torn row */
+    free(t);
+    rc = tu_system("'%s' --out '%s' --trials 600 --threads 2 --fail-above 1.8 --resume --quiet", driver(), d);
+    assert_int_equal(rc, 3);
+    assert_same_summary(full, d);
+    assert_same_file(full, d, "failures.csv");
+    assert_clean_journal(d, 600);
+}
+
 static void test_target_ci(void **state)
 {
     (void)state;
@@ -1134,6 +1321,9 @@ int main(void)
         cmocka_unit_test(test_resume_simulated),
         cmocka_unit_test(test_resume_refused),
         cmocka_unit_test(test_resume_after_kill),
+        cmocka_unit_test(test_directory_rules),
+        cmocka_unit_test(test_memory_refused),
+        cmocka_unit_test(test_disk_full_journal),
         cmocka_unit_test(test_target_ci),
         cmocka_unit_test(test_progress),
         cmocka_unit_test(test_mpi),

@@ -1,7 +1,7 @@
 /*
  * test_plot.c — the figures of trial and study directories (issue #5 items 5-7):
  * `terramc trial` / `terramc run` draw them by default and not with --no-figures,
- * `terramc plot DIR` redraws them (exit 2 and no file for a directory without results),
+ * `terramc plot DIR` redraws them (bad input: tests/badinput/plot.cases),
  * every PNG decodes to the expected size, the half-turn radii of relative_position.png
  * (tm_figures_turn_extrema, from the files) are those of metrics.json, tm_turn_extrema is
  * tm_turn_radii's rule, and a synthetic straight trajectory is drawn on the pixel row its
@@ -221,26 +221,6 @@ static void test_study(void **state)
     assert_png("st", "deviation_front_pct_hist.png", 640, 400);
 }
 
-static void test_plot_empty(void **state)
-{
-    (void)state;
-    char a[1024];
-    snprintf(a, sizeof a, "%s/empty", dir);
-    assert_int_equal(mkdir(a, 0777), 0);
-    snprintf(a, sizeof a, "plot '%s/empty'", dir);
-    assert_int_equal(run(a), 2);
-    assert_int_equal(png_count("empty"), 0);
-    snprintf(a, sizeof a, "%s/err.txt", dir);
-    char *err = tu_slurp(a);
-    assert_non_null(err);
-    assert_non_null(strstr(err, "holds no results"));
-    assert_ptr_equal(strchr(err, '\n'), err + strlen(err) - 1); /* one line */
-    free(err);
-    snprintf(a, sizeof a, "plot '%s/missing'", dir);
-    assert_int_equal(run(a), 2);
-    assert_int_equal(run("plot"), 2);
-}
-
 static void test_no_figures(void **state)
 {
     (void)state;
@@ -312,7 +292,6 @@ int main(void)
         cmocka_unit_test(test_turn_radii_match),
         cmocka_unit_test(test_turn_extrema_rule),
         cmocka_unit_test(test_study),
-        cmocka_unit_test(test_plot_empty),
         cmocka_unit_test(test_no_figures),
         cmocka_unit_test(test_pixel_row),
     };

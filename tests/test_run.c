@@ -1,7 +1,7 @@
 /*
  * test_run.c — `terramc run` with the tractor (issue #4 acceptance through the CLI):
- * identical summaries for 1 and 2 threads and for 1 and 2 MPI ranks, resume after kill -9,
- * failure isolation, bad input.
+ * identical summaries for 1 and 2 threads and for 1 and 2 MPI ranks, resume after kill -9 and
+ * after SIGINT, failure isolation. Bad input: tests/badinput/run.cases.
  */
 #include "testutil.h"
 
@@ -107,42 +107,33 @@ static void test_failure_isolation(void **state)
     free(s);
 }
 
-static void bad(const char *args, const char *needle)
-{
-    char out[512];
-    snprintf(out, sizeof out, "%s/bad", dir);
-    int rc = tu_system("%s/terramc run %s --out '%s' --quiet >'%s/o.txt' 2>'%s/e.txt'", tu_build(), args, out, dir, dir);
-    char ep[512];
-    snprintf(ep, sizeof ep, "%s/e.txt", dir);
-    char *e = tu_slurp(ep);
-    if (rc != 2 || !strstr(e, needle))
-        fail_msg("run %s: exit %d, stderr '%s' (expected 2, '%s')", args, rc, e, needle);
-    free(e);
-    assert_false(tu_exists(out));
-}
-
-static void test_bad_input(void **state)
+/* SIGINT cancels the study: exit 130, one message, a resumable directory whose resume gives
+ * the uninterrupted summary. */
+static void test_sigint_then_resume(void **state)
 {
     (void)state;
-    const char *B = "examples/study_straight_B.ini";
-    char a[1024];
-    snprintf(a, sizeof a, "%s --set 'maneuver.initial_heading_deg=gauss(0, 1)'", B);
-    bad(a, "gauss");
-    snprintf(a, sizeof a, "%s --set 'maneuver.initial_heading_deg=normal(0, -1)'", B);
-    bad(a, "sd");
-    snprintf(a, sizeof a, "%s --set 'maneuver.lateral_offset=uniform(1, 0)'", B);
-    bad(a, "uniform");
-    snprintf(a, sizeof a, "%s --trials 0", B);
-    bad(a, "--trials");
-    snprintf(a, sizeof a, "%s --threads -1", B);
-    bad(a, "--threads");
-    snprintf(a, sizeof a, "%s --set 'maneuver.distance=normal(20, 1)'", B);
-    bad(a, "cannot vary per trial");
-    snprintf(a, sizeof a, "%s --set 'study.frob=1'", B);
-    bad(a, "unknown key 'frob' in [study]");
-    /* an unwritable directory */
-    int rc = tu_system("%s/terramc run %s --trials 2 --out /proc/terramc-nope --quiet 2>/dev/null", tu_build(), B);
-    assert_int_equal(rc, 2);
+    const char *ini = "examples/study_straight_B.ini --trials 60 --threads 2 --quiet --no-figures";
+    assert_int_equal(tu_system("%s/terramc run %s --out '%s/whole'", tu_build(), ini, dir), 0);
+    int rc = tu_system("%s/terramc run %s --out '%s/int' 2>'%s/int.txt' & pid=$!; "
+                       "i=0; while [ $(cat '%s/int/trials.csv' 2>/dev/null | wc -l) -lt 8 ] && [ $i -lt 2000 ]; do sleep 0.01; i=$((i+1)); done; "
+                       "kill -INT $pid; wait $pid", tu_build(), ini, dir, dir, dir);
+    assert_int_equal(rc, 130);
+    char p[512];
+    snprintf(p, sizeof p, "%s/int.txt", dir);
+    char *e = tu_slurp(p);
+    assert_non_null(strstr(e, "terramc run: interrupted by SIGINT: cancelled with"));
+    assert_non_null(strstr(e, "(--resume)"));
+    assert_ptr_equal(strchr(e, '\n'), e + strlen(e) - 1); /* one line */
+    free(e);
+    snprintf(p, sizeof p, "%s/int/summary.json", dir);
+    assert_false(tu_exists(p));
+    snprintf(p, sizeof p, "%s/int/.terramc.lock", dir);
+    assert_false(tu_exists(p)); /* released */
+    assert_int_equal(tu_system("%s/terramc run %s --out '%s/int' --resume", tu_build(), ini, dir), 0);
+    char *a = tu_summary_core("%s/whole", dir), *b = tu_summary_core("%s/int", dir);
+    assert_string_equal(a, b);
+    free(a);
+    free(b);
 }
 
 int main(void)
@@ -151,7 +142,7 @@ int main(void)
         cmocka_unit_test(test_identical_across_threads_and_ranks),
         cmocka_unit_test(test_resume_after_kill),
         cmocka_unit_test(test_failure_isolation),
-        cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_sigint_then_resume),
     };
     return cmocka_run_group_tests_name("terramc run", tests, setup, teardown);
 }

@@ -281,6 +281,7 @@ static void test_bad_options(void **state)
     o.field = value;                   \
     expect_bad(cfg, &o, needle)
     BAD(trials, -1, "trials = -1 is not valid");
+    BAD(trials, (int64_t)TM_MC_MAX_TRIALS + 1, "trials = 1000000001 is not valid: give 1 .. 1000000000");
     BAD(threads, 5000, "threads = 5000 is not valid");
     BAD(threads, -2, "threads = -2 is not valid");
     BAD(target_ci, 1.5, "target_ci = 1.5 is not valid");
@@ -316,6 +317,45 @@ static void test_bad_options(void **state)
     tm_vstudy_free(vs);
 }
 
+/* A completed study keeps its directory locked until tm_vstudy_free (the trajectories and the
+ * caller's figures are written under the lock); another study there is refused meanwhile, and
+ * a directory holding a study is refused without resume or force. */
+static void test_directory_lock_until_free(void **state)
+{
+    (void)state;
+    tm_error err;
+    tm_study_result res;
+    tm_vstudy *a = make("lock", 4, 0);
+    assert_int_equal(tm_vstudy_run(a, NULL, NULL, &res, &err), TM_OK);
+    char p[512];
+    snprintf(p, sizeof p, "%s/lock/.terramc.lock", dir);
+    assert_true(tu_exists(p));
+    tm_vstudy *b = make("lock", 4, 1);
+    assert_int_equal(tm_vstudy_run(b, NULL, NULL, &res, &err), TM_EINVAL);
+    char want[128];
+    snprintf(want, sizeof want, "in use by another study (pid %ld holds", (long)getpid());
+    if (!strstr(err.message, want))
+        fail_msg("'%s' lacks '%s'", err.message, want);
+    tm_vstudy_free(b);
+    assert_int_equal(tm_vstudy_write_trajectories(a, NULL, &err), TM_OK);
+    tm_vstudy_free(a);
+    assert_false(tu_exists(p)); /* released and removed */
+    /* a new study (no resume) on it: refused, naming the files; resume finishes it */
+    b = make("lock", 4, 0);
+    assert_int_equal(tm_vstudy_run(b, NULL, NULL, &res, &err), TM_EINVAL);
+    assert_non_null(strstr(err.message, "already holds the files of a study"));
+    tm_vstudy_free(b);
+    b = make("lock", 4, 1);
+    assert_int_equal(tm_vstudy_run(b, NULL, NULL, &res, &err), TM_OK);
+    assert_int_equal(res.resumed, 4);
+    tm_vstudy_free(b);
+    /* the trajectories are the study's files: they count, and a resume makes them again */
+    snprintf(p, sizeof p, "%s/lock/trajectory_0.csv", dir);
+    assert_false(tu_exists(p));
+    const char *const *files = tm_vstudy_files();
+    assert_string_equal(files[0], "trajectory_*.csv");
+}
+
 static void test_several_maneuvers(void **state)
 {
     (void)state;
@@ -342,6 +382,7 @@ int main(void)
         cmocka_unit_test(test_cancel_then_resume),
         cmocka_unit_test(test_bad_options),
         cmocka_unit_test(test_several_maneuvers),
+        cmocka_unit_test(test_directory_lock_until_free),
     };
     return cmocka_run_group_tests_name("study API", tests, setup, teardown);
 }
