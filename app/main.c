@@ -29,7 +29,9 @@ static const char *const usage =
     "  --help     this text\n"
     "  --version  print the version\n"
     "\n"
-    "Exit status: 0 success, 1 failure, 2 bad input (nothing written).\n"
+    "Exit status: 0 success; 1 a failure of the machine (I/O error, a full disk, out of\n"
+    "memory); 2 bad input (nothing written); 3 trial, run: some trials failed (recorded);\n"
+    "130 / 143 run interrupted by SIGINT / SIGTERM (resumable). README.md \"Exit status\".\n"
     "Documentation: docs/road.md\n";
 
 /* One parameter table as text: key, unit, range, source. */
@@ -133,9 +135,11 @@ int main(int argc, char **argv)
     if (!strcmp(cmd, "run")) {
         /* MPI first (a no-op unless started by mpirun) */
         tm_error err;
-        if (tm_mpi_init(&argc, &argv, &err) != TM_OK) {
+        tm_status st = tm_mpi_init(&argc, &argv, &err);
+        if (st != TM_OK) {
+            /* built without MPI under mpirun: bad input; MPI itself failing: the machine */
             fprintf(stderr, "terramc run: %s\n", err.message);
-            return TM_EXIT_USAGE;
+            return cli_exit_for(st);
         }
         int rc = cmd_run(argc - 1, argv + 1);
         tm_mpi_finalize();

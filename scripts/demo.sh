@@ -24,7 +24,7 @@ echo "== classify the class B profile read back from CSV"
 "$tm" classify "$out/road_B.csv"
 for t in straight_B straight_E turn_front turn_articulated; do
   echo "== tractor trial: examples/tractor_$t.ini (seed 1)"
-  "$tm" trial "examples/tractor_$t.ini" --seed 1 --out "$out/trial_$t" --quiet
+  "$tm" trial "examples/tractor_$t.ini" --seed 1 --out "$out/trial_$t" --force --quiet
   python3 - "$out/trial_$t/metrics.json" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
@@ -37,7 +37,7 @@ PY
 done
 for t in crawler_differential crawler_pivot loader_unilateral loader_pivot ackermann_ramp_steer ackermann_iso4138; do
   echo "== trial: examples/$t.ini (seed 1)"
-  "$tm" trial "examples/$t.ini" --seed 1 --out "$out/trial_$t" --quiet
+  "$tm" trial "examples/$t.ini" --seed 1 --out "$out/trial_$t" --force --quiet
   python3 - "$out/trial_$t/metrics.json" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
@@ -52,7 +52,7 @@ done
 for st in "straight_B 200" "straight_E 60" "turns 20"; do
   set -- $st
   echo "== Monte Carlo study: examples/study_$1.ini, a short version with $2 trials"
-  "$tm" run "examples/study_$1.ini" --trials "$2" --out "$out/study_$1" --quiet
+  "$tm" run "examples/study_$1.ini" --trials "$2" --out "$out/study_$1" --force --quiet
   python3 - "$out/study_$1/summary.json" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
