@@ -775,21 +775,32 @@ static tm_status load_journal(mc_run *r, int dfd, const char *name, const char *
     if (s == TM_OK && rerr)
         s = tm_error_set(err, e == ENOMEM ? TM_ENOMEM : TM_EIO, "cannot read '%s': %s", path,
                          strerror(e ? e : EIO));
-    if (s == TM_OK && ftruncate(fd, good) != 0) {
-        e = errno;
-        s = tm_error_set(err, TM_EIO, "cannot cut the torn last line of '%s': %s", path,
-                         strerror(e));
-    }
-    if (s == TM_OK && good == 0 && mc_write_all(fd, header, strlen(header)) != 0) {
-        e = errno; /* empty or torn header: start the file again */
-        s = tm_error_set(err, TM_EIO, "cannot write '%s': %s", path, strerror(e));
-    }
     if (s != TM_OK) {
         close(fd);
         return s;
     }
     *fd_out = fd;
-    *len_out = good ? good : (off_t)strlen(header);
+    *len_out = good; /* journal_repair cuts the rest once every check has passed */
+    return TM_OK;
+}
+
+/* After a journal was loaded: cut its torn last line off (ftruncate to *len, the length of
+ * its complete lines), or start it again when not even the header was complete. */
+static tm_status journal_repair(int fd, const char *path, const char *header, off_t *len,
+                                tm_error *err)
+{
+    if (ftruncate(fd, *len) != 0) {
+        int e = errno;
+        return tm_error_set(err, TM_EIO, "cannot cut the torn last line of '%s': %s", path,
+                            strerror(e));
+    }
+    if (*len == 0) {
+        if (mc_write_all(fd, header, strlen(header)) != 0) {
+            int e = errno;
+            return tm_error_set(err, TM_EIO, "cannot write '%s': %s", path, strerror(e));
+        }
+        *len = (off_t)strlen(header);
+    }
     return TM_OK;
 }
 
@@ -958,21 +969,28 @@ tm_status mc_outputs_open(mc_run *r, tm_error *err)
         s = tm_error_set(err, TM_EINVAL, "cannot resume: '%s' exists but '%s' is missing, so "
                          "the configuration cannot be checked", p_trials, p_study);
     } else if (st->resume && ds.have_study) {
+        /* every check first (identity, both journals parse), then the changes: nothing is
+         * touched by a refused resume */
         s = verify_identity(st, dfd, p_study, err);
+        int have_fail = faccessat(dfd, f_fail, F_OK, AT_SYMLINK_NOFOLLOW) == 0;
+        if (s == TM_OK && ds.have_trials)
+            s = load_journal(r, dfd, f_trials, p_trials, header, load_row, &r->csv_fd,
+                             &r->csv_len, err);
+        if (s == TM_OK && have_fail)
+            s = load_journal(r, dfd, f_fail, p_fail, fail_header, load_failure, &r->fail_fd,
+                             &r->fail_len, err);
         /* this study: its derived files (summary, trajectories, figures) are made again */
         dir_scan d2;
         if (s == TM_OK)
             s = scan_dir(st, dfd, 2, &d2, err);
-        if (s == TM_OK && ds.have_trials)
-            s = load_journal(r, dfd, f_trials, p_trials, header, load_row, &r->csv_fd,
-                             &r->csv_len, err);
-        if (s == TM_OK && !ds.have_trials)
-            s = create_journal(dfd, f_trials, p_trials, header, &r->csv_fd, &r->csv_len, err);
-        if (s == TM_OK && faccessat(dfd, f_fail, F_OK, AT_SYMLINK_NOFOLLOW) == 0)
-            s = load_journal(r, dfd, f_fail, p_fail, fail_header, load_failure, &r->fail_fd,
-                             &r->fail_len, err);
-        else if (s == TM_OK)
-            s = create_journal(dfd, f_fail, p_fail, fail_header, &r->fail_fd, &r->fail_len, err);
+        if (s == TM_OK)
+            s = ds.have_trials ? journal_repair(r->csv_fd, p_trials, header, &r->csv_len, err)
+                               : create_journal(dfd, f_trials, p_trials, header, &r->csv_fd,
+                                                &r->csv_len, err);
+        if (s == TM_OK)
+            s = have_fail ? journal_repair(r->fail_fd, p_fail, fail_header, &r->fail_len, err)
+                          : create_journal(dfd, f_fail, p_fail, fail_header, &r->fail_fd,
+                                           &r->fail_len, err);
         if (s == TM_OK) {
             sort_failures(r);
             for (uint64_t i = 0; i < r->cap; i++) {
