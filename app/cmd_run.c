@@ -206,8 +206,10 @@ int cmd_run(int argc, char **argv)
     tm_status st = tm_vstudy_create(cfg, &o, &vs, &err);
     tm_config_free(cfg);
     if (st != TM_OK) {
+        /* the INI and the files it names (a missing .tir is TM_EIO): bad input, unless
+         * memory ran out */
         cli_error(CMD, "%s", err.message);
-        return cli_exit_for(st);
+        return st == TM_ENOMEM ? TM_EXIT_FAIL : TM_EXIT_USAGE;
     }
     int rc;
     g_signal = 0;

@@ -268,9 +268,11 @@ int cmd_trial(int argc, char **argv)
         return TM_EXIT_USAGE;
     tm_trial_setup *setup = NULL;
     if (tm_trial_setup_create(cfg, &setup, &err) != TM_OK) {
+        /* the INI and the files it names (a missing .tir is TM_EIO): bad input, unless
+         * memory ran out */
         cli_error(CMD, "%s", err.message);
         tm_config_free(cfg);
-        return cli_exit_for(err.status);
+        return err.status == TM_ENOMEM ? TM_EXIT_FAIL : TM_EXIT_USAGE;
     }
     tm_config_free(cfg);
     if (!have_seed)
