@@ -64,6 +64,7 @@ typedef struct {
 } bad_case;
 
 static char src_dir[PATH_MAX];
+static char *case_err, *case_out;
 static char bin_abs[PATH_MAX];
 
 static char *trim(char *s)
@@ -248,8 +249,14 @@ static void run_case(void **state)
     int rc = tu_system("cd '%s' && export %s && %stimeout -k 5 %d sh .case/cmd.sh "
                        ">.case/out 2>.case/err </dev/null",
                        dir, env, limit, timeout);
-    char *err = tu_slurp_in(dir, ".case/err");
-    char *out = tu_slurp_in(dir, ".case/out");
+    /* kept in statics: a failing assertion leaves run_case by longjmp, the next case or main
+     * frees them (no leak report from a failed case) */
+    free(case_err);
+    free(case_out);
+    char *err = case_err = tu_slurp_in(dir, ".case/err");
+    char *out = case_out = tu_slurp_in(dir, ".case/out");
+    if (!err || !out)
+        fail_msg("%s: the captured streams are missing", c->name);
     if (rc == 124 || rc == 137)
         fail_msg("%s (%s:%d): '%s' still running after %d s (killed)", c->name, c->file, c->line,
                  c->run, timeout);
@@ -286,8 +293,6 @@ static void run_case(void **state)
     for (int i = 0; i < c->n_absent; i++)
         if (tu_system("cd '%s' && test -e '%s' -o -L '%s'", dir, c->absent[i], c->absent[i]) == 0)
             fail_msg("%s (%s:%d): %s exists", c->name, c->file, c->line, c->absent[i]);
-    free(err);
-    free(out);
     tu_system("chmod -R u+rwX '%s' 2>/dev/null; rm -rf '%s'", dir, dir);
 }
 
@@ -349,5 +354,22 @@ int main(int argc, char **argv)
     }
     int rc = _cmocka_run_group_tests("bad-input catalogue", tests, (size_t)n, NULL, NULL);
     free(tests);
+    free(case_err);
+    free(case_out);
+    for (int i = 0; i < n; i++) {
+        bad_case *c = &cases[i];
+        for (int k = 0; k < c->n_setup; k++)
+            free(c->setup[k]);
+        for (int k = 0; k < c->n_err; k++)
+            free(c->err[k]);
+        for (int k = 0; k < c->n_out; k++)
+            free(c->out[k]);
+        for (int k = 0; k < c->n_exists; k++)
+            free(c->exists[k]);
+        for (int k = 0; k < c->n_absent; k++)
+            free(c->absent[k]);
+        free(c->run);
+    }
+    free(cases);
     return rc;
 }
