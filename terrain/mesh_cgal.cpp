@@ -574,6 +574,46 @@ size_t tm_mesh_face_count(const tm_mesh *mesh)
     return mesh ? (size_t)mesh->sm.number_of_faces() : 0;
 }
 
+tm_status tm_mesh_arrays(const tm_mesh *mesh, double *vertices, int64_t *faces, tm_error *err)
+{
+    tm_error_clear(err);
+    if (!mesh)
+        return tm_error_set(err, TM_EINVAL, "no mesh given (NULL)");
+    return guarded(err, "mesh arrays", [&]() -> tm_status {
+        const Mesh &sm = mesh->sm;
+        /* the numbering of CGAL's writers (Generic_facegraph_printer): vertices in iteration
+         * order, each face from the target of its halfedge around the face */
+        std::vector<int64_t> id(sm.number_of_vertices() + sm.number_of_removed_vertices(), -1);
+        int64_t k = 0;
+        for (Mesh::Vertex_index v : sm.vertices()) {
+            const Point &p = sm.point(v);
+            if (vertices) {
+                vertices[3 * k] = p.x();
+                vertices[3 * k + 1] = p.y();
+                vertices[3 * k + 2] = p.z();
+            }
+            id[(size_t)v] = k++;
+        }
+        size_t f3 = 0;
+        for (Mesh::Face_index f : sm.faces()) {
+            size_t m = 0;
+            for (Mesh::Vertex_index v : CGAL::vertices_around_face(sm.halfedge(f), sm)) {
+                if (m == 3)
+                    return tm_error_set(err, TM_EINVAL, "face %zu has more than 3 vertices: "
+                                        "not a triangle mesh", f3 / 3);
+                if (faces)
+                    faces[f3 + m] = id[(size_t)v];
+                m++;
+            }
+            if (m != 3)
+                return tm_error_set(err, TM_EINVAL, "face %zu has %zu vertices: not a triangle "
+                                    "mesh", f3 / 3, m);
+            f3 += 3;
+        }
+        return TM_OK;
+    });
+}
+
 tm_status tm_mesh_measure(const tm_mesh *mesh, const tm_grid *grid, tm_mesh_stats *stats,
                           tm_error *err)
 {

@@ -446,6 +446,60 @@ static void expect_einval(tm_status st, const tm_error *e, const char *needle)
         fail_msg("message '%s' lacks '%s'", e->message, needle);
 }
 
+/* tm_mesh_arrays: the numbering of the OFF file, every vertex a grid node, faces CCW. */
+static void test_arrays(void **state)
+{
+    (void)state;
+    tm_grid g = road_grid('C', 6.0, 2.0, 0.1, 5);
+    tm_mesh *m = mesh_and_check(&g, 1e-3, TM_MESH_GREEDY, "a.obj");
+    size_t nv = tm_mesh_vertex_count(m), nf = tm_mesh_face_count(m);
+    double *v = malloc(3 * nv * sizeof *v);
+    int64_t *f = malloc(3 * nf * sizeof *f);
+    assert_non_null(v);
+    assert_non_null(f);
+    tm_error e;
+    assert_int_equal(tm_mesh_arrays(m, v, f, &e), TM_OK);
+    assert_int_equal(tm_mesh_arrays(m, NULL, NULL, &e), TM_OK);
+    char p[512];
+    in_dir(p, sizeof p, "a.off");
+    assert_int_equal(tm_mesh_write(m, p, &e), TM_OK);
+    FILE *fp = fopen(p, "r");
+    assert_non_null(fp);
+    char magic[8];
+    size_t fnv, fnf, ne;
+    assert_int_equal(fscanf(fp, "%7s %zu %zu %zu", magic, &fnv, &fnf, &ne), 4);
+    assert_string_equal(magic, "OFF");
+    assert_int_equal(fnv, nv);
+    assert_int_equal(fnf, nf);
+    for (size_t k = 0; k < nv; k++) {
+        double x, y, z;
+        assert_int_equal(fscanf(fp, "%lf %lf %lf", &x, &y, &z), 3);
+        assert_double_equal(v[3 * k], x, 0.0); /* 17 digits: exact */
+        assert_double_equal(v[3 * k + 1], y, 0.0);
+        assert_double_equal(v[3 * k + 2], z, 0.0);
+        double ix = (x - g.x0) / g.dx, iy = (y - g.v0) / g.dy;
+        assert_true(fabs(ix - round(ix)) < 1e-9 && fabs(iy - round(iy)) < 1e-9);
+    }
+    for (size_t k = 0; k < nf; k++) {
+        long a, b, c;
+        int three;
+        assert_int_equal(fscanf(fp, "%d %ld %ld %ld", &three, &a, &b, &c), 4);
+        assert_int_equal(three, 3);
+        assert_int_equal(f[3 * k], a);
+        assert_int_equal(f[3 * k + 1], b);
+        assert_int_equal(f[3 * k + 2], c);
+        const double *pa = v + 3 * a, *pb = v + 3 * b, *pc = v + 3 * c;
+        double area2 = (pb[0] - pa[0]) * (pc[1] - pa[1]) - (pb[1] - pa[1]) * (pc[0] - pa[0]);
+        assert_true(area2 > 0.0); /* counter-clockwise seen from +z */
+    }
+    fclose(fp);
+    expect_einval(tm_mesh_arrays(NULL, v, f, &e), &e, "no mesh");
+    free(v);
+    free(f);
+    tm_mesh_free(m);
+    free((double *)g.z);
+}
+
 static void test_bad_api(void **state)
 {
     (void)state;
@@ -680,6 +734,7 @@ int main(void)
         cmocka_unit_test(test_plane_flat_spike),
         cmocka_unit_test(test_collapse),
         cmocka_unit_test(test_read_back),
+        cmocka_unit_test(test_arrays),
         cmocka_unit_test(test_bad_api),
         cmocka_unit_test(test_cli_bad_input),
         cmocka_unit_test(test_cli_json_and_determinism),

@@ -339,6 +339,16 @@ void tm_mesh_free(tm_mesh *mesh);
 size_t tm_mesh_vertex_count(const tm_mesh *mesh);
 size_t tm_mesh_face_count(const tm_mesh *mesh);
 
+/**
+ * The mesh as arrays, numbered as tm_mesh_write numbers them (vertex k is the k-th vertex of an
+ * OFF file): vertices[3k + 0..2] = (x, y, z) of vertex k [m], faces[3f + 0..2] = the vertex
+ * numbers of face f, counter-clockwise seen from +z. The caller allocates 3 *
+ * tm_mesh_vertex_count() doubles and 3 * tm_mesh_face_count() indices (either may be NULL to
+ * skip it; language bindings pass their own arrays). TM_EINVAL for a NULL mesh or a face that
+ * is not a triangle.
+ */
+tm_status tm_mesh_arrays(const tm_mesh *mesh, double *vertices, int64_t *faces, tm_error *err);
+
 /** A mesh measured against a grid at every node. */
 typedef struct tm_mesh_stats {
     size_t vertices;        /**< mesh vertices */
