@@ -4,6 +4,7 @@
 #   make check      install missing packages, build, run every test optimised and under ASan+UBSan
 #   make demo       install missing packages, build, run the default example
 #   make bench      build and run the benchmarks (times and ratios, never pass/fail)
+#   make python     build the Python package in place (python/terramc; PYTHONPATH=python)
 #   make install    PREFIX=/usr/local: binary, headers, libraries, pkg-config file
 #
 # BUILD selects the output directory; SANITIZE=1 builds with -fsanitize=address,undefined.
@@ -71,7 +72,7 @@ $(TESTS): | $(MC_HELPERS)
 $(BUILD)/tests/test_montecarlo: tests/mc_driver.c
 # ------------------------------------------------------------------------------------------
 
-.PHONY: all deps check test test-asan demo bench install clean
+.PHONY: all deps check test test-asan demo bench install clean python
 .DEFAULT_GOAL := all
 
 all: $(BUILD)/libterramc.a $(BUILD)/libterramc.so $(BUILD)/terramc $(EXAMPLES)
@@ -115,8 +116,15 @@ check: deps
 	$(MAKE) -j2 test
 	$(MAKE) -j2 test-asan
 
-test: all $(TESTS)
-	@scripts/run-tests.sh $(BUILD)
+# The optimised run also runs the Python package's pytest suite (python/tests); the sanitizer
+# build does not (the extension would need the ASan runtime preloaded into python3).
+ifeq ($(SANITIZE),1)
+PYTEST_DEP :=
+else
+PYTEST_DEP := python
+endif
+test: all $(TESTS) $(PYTEST_DEP)
+	@TM_PYTEST=$(if $(PYTEST_DEP),1,0) TM_PYTHON=$(PYTHON) scripts/run-tests.sh $(BUILD)
 
 test-asan:
 	$(MAKE) BUILD=build/asan SANITIZE=1 OPT=-O1 test
@@ -124,8 +132,23 @@ test-asan:
 demo: deps all
 	@scripts/demo.sh $(BUILD)
 
-bench: all $(BENCHES)
-	@scripts/run-bench.sh $(BUILD)
+bench: all $(BENCHES) python
+	@TM_PYTHON=$(PYTHON) scripts/run-bench.sh $(BUILD)
+
+# ---- Python package (python/, issue #14) -----------------------------------------------
+# The cffi extension (API mode, python/terramc_build.py) compiled in place against
+# $(BUILD)/libterramc.so, which is copied beside it (python/terramc/libterramc.so.0, found
+# through the extension's $ORIGIN rpath): afterwards `PYTHONPATH=python $(PYTHON)` imports
+# terramc. Debian's python3 on purpose (a pyenv python3 on PATH lacks Debian's cffi, numpy
+# and pytest). `pip install --no-build-isolation ./python` installs it (docs/python.md).
+PYTHON   ?= /usr/bin/python3
+PY_SRC   := python/setup.py python/terramc_build.py
+PY_LIB   := python/terramc/libterramc.so.0
+python: $(PY_LIB)
+$(PY_LIB): $(BUILD)/libterramc.so $(HEADERS) $(PY_SRC)
+	@mkdir -p $(BUILD)/python
+	cd python && TERRAMC_BUILD=$(abspath $(BUILD)) $(PYTHON) setup.py -q build_ext --inplace \
+	    --force --build-temp $(abspath $(BUILD))/python/tmp
 
 install: all
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/include/terramc

@@ -37,7 +37,8 @@ class BuildExt(build_ext):
         super().run()
         dest = os.path.dirname(self.get_ext_fullpath("terramc._terramc"))
         os.makedirs(dest, exist_ok=True)
-        shutil.copy2(LIB, os.path.join(dest, "libterramc.so.0"))
+        # a fresh modification time: `make python` uses the copy as its target
+        shutil.copy(LIB, os.path.join(dest, "libterramc.so.0"))
 
 
 setup(

@@ -21,6 +21,8 @@ PACKAGES=(
   libopenmpi-dev openmpi-bin
   # benchmark baseline
   python3 python3-numpy
+  # the Python package (python/, make python, its pytest suite) and its example's figures
+  python3-cffi python3-dev python3-pytest python3-setuptools python3-wheel python3-matplotlib
 )
 
 missing=()

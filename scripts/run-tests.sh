@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Run every test program in BUILD/tests (cmocka), JOBS at a time (default: the number of
 # cores, at most 2), print each one's report in name order, then one closing line that
-# totals them: "tests: N passed, N failed". Exit 1 when any test failed or a test program
-# crashed before reporting. Test programs are independent (each works in its own mkdtemp
-# directory), so running two at once only shortens the wall time.
+# totals them: "tests: N passed, N failed" (the pytest suite of python/tests included when
+# TM_PYTEST=1). Exit 1 when any test failed or a test program crashed before reporting.
+# Test programs are independent (each works in its own mkdtemp directory), so running two
+# at once only shortens the wall time.
 set -u
 build=${1:-build}
 jobs=${JOBS:-$(nproc 2>/dev/null || echo 1)}
@@ -45,5 +46,33 @@ for t in "${tests[@]}"; do
     fail=$((fail + 1))
   fi
 done
+# The Python package's pytest suite (python/tests, issue #14) after the C tests, when the
+# Makefile asks for it (TM_PYTEST=1: the optimised build, package built by `make python`);
+# its passes and failures (failures + errors, from its JUnit report) join the totals.
+if [ "${TM_PYTEST:-0}" = 1 ]; then
+  py=${TM_PYTHON:-/usr/bin/python3}
+  junit="$logs/pytest.xml"
+  PYTHONPATH="$PWD/python${PYTHONPATH:+:$PYTHONPATH}" "$py" -m pytest -q -p no:cacheprovider \
+    --junitxml="$junit" python/tests >"$logs/pytest.out" 2>&1
+  prc=$?
+  cat "$logs/pytest.out"
+  counts=$("$py" -c 'import sys, xml.etree.ElementTree as E
+r = E.parse(sys.argv[1]).getroot()
+s = r if r.tag == "testsuite" else r.find("testsuite")
+t, f, e, k = (int(s.get(a, 0)) for a in ("tests", "failures", "errors", "skipped"))
+print(t - f - e - k, f + e)' "$junit" 2>/dev/null)
+  if [ -z "$counts" ]; then
+    echo "run-tests: pytest exited $prc without a report"
+    fail=$((fail + 1))
+  else
+    read -r pp pf <<<"$counts"
+    echo "run-tests: pytest (python/tests): $pp passed, $pf failed"
+    pass=$((pass + pp)); fail=$((fail + pf))
+    if [ "$prc" -ne 0 ] && [ "$pf" -eq 0 ]; then
+      echo "run-tests: pytest exited $prc"
+      fail=$((fail + 1))
+    fi
+  fi
+fi
 echo "tests ($build): $pass passed, $fail failed"
 [ "$fail" -eq 0 ]
