@@ -8,7 +8,8 @@ seeded Monte Carlo studies -- the C library libterramc with numpy arrays.
     s = terramc.study("examples/study_straight_B.ini", trials=200, out="study-B")
     s.summary["metrics"]["deviation_front_pct"]["ci95"], s.table["offset_front_m"]
 
-Functions: road, classify, trial, study, resume, iso8608_class, iso8608_classify.
+Functions: road, classify, trial, study, resume, wilson_interval, iso8608_class,
+iso8608_classify.
 Classes: Road, Field, Mesh, Fit, TrialSetup, Trial, Study, Replay, Progress.
 Errors: Error and one subclass per library status (InvalidArgument, FileError, ...);
 StudyInterrupted (a KeyboardInterrupt) after Ctrl-C in a study.
@@ -17,17 +18,27 @@ Nothing is printed by the library; see docs/python.md in the terramc tree.
 """
 from terramc._lib import (Error, InvalidArgument, OutOfMemory, LimitExceeded, FileError,
                           FormatError, SolverError, InternalError, Cancelled, ffi, lib)
-from terramc.road import (road, Road, Field, Mesh, Fit, classify, iso8608_class,
+from terramc._road import (road, Road, Field, Mesh, Fit, classify, iso8608_class,
                           iso8608_classify)
-from terramc.trial import trial, TrialSetup, Trial, Channel
-from terramc.study import study, resume, Study, Replay, Progress, StudyInterrupted
+from terramc._trial import trial, TrialSetup, Trial, Channel
+from terramc._study import (study, resume, Study, Replay, Progress, StudyInterrupted,
+                           wilson_interval)
 
 __version__ = ffi.string(lib.TM_VERSION_STRING).decode()  # the library's version
 
 __all__ = [
     "road", "Road", "Field", "Mesh", "Fit", "classify", "iso8608_class", "iso8608_classify",
     "trial", "TrialSetup", "Trial", "Channel",
-    "study", "resume", "Study", "Replay", "Progress", "StudyInterrupted",
+    "study", "resume", "Study", "Replay", "Progress", "StudyInterrupted", "wilson_interval",
     "Error", "InvalidArgument", "OutOfMemory", "LimitExceeded", "FileError", "FormatError",
     "SolverError", "InternalError", "Cancelled",
 ]
+
+for _name in __all__:  # help() and tracebacks name the package, not its private modules
+    _obj = globals()[_name]
+    if getattr(_obj, "__module__", "").startswith("terramc."):
+        try:
+            _obj.__module__ = "terramc"
+        except (AttributeError, TypeError):
+            pass
+del _name, _obj

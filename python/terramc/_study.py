@@ -12,9 +12,24 @@ import numpy as np
 
 from terramc._lib import (ffi, lib, check, cstr, pystr, new_error, load_config, error_for,
                           InvalidArgument, Cancelled)
-from terramc.trial import Trial, _record_array
+from terramc._trial import Trial, _Meta, _record_array
 
-__all__ = ["study", "resume", "Study", "Progress", "StudyInterrupted", "Replay"]
+__all__ = ["study", "resume", "Study", "Progress", "StudyInterrupted", "Replay",
+           "wilson_interval"]
+
+
+def wilson_interval(k, n, conf=0.95):
+    """Wilson (1927) score interval (lo, hi) of a pass rate of k successes in n trials at
+    confidence conf (tm_wilson_interval, the interval of summary.json's pass rates); nan
+    bounds when n = 0."""
+    k, n = int(k), int(n)
+    if not 0 <= k <= n:
+        raise InvalidArgument("wilson_interval: need 0 <= k <= n (got k = %d, n = %d)" % (k, n))
+    if not 0.0 < conf < 1.0:
+        raise InvalidArgument("wilson_interval: conf = %g is not in (0, 1)" % conf)
+    lo, hi = ffi.new("double *"), ffi.new("double *")
+    lib.tm_wilson_interval(k, n, float(conf), lo, hi)
+    return lo[0], hi[0]
 
 Progress = namedtuple("Progress", "done total ok failed elapsed_s")
 Progress.__doc__ = """Where a running study stands (the progress callback's argument): done,
@@ -164,8 +179,9 @@ class Study:
             self.distributions[n] = pystr(buf)
         self.criteria = [pystr(lib.tm_vstudy_criterion_text(vs, k))
                          for k in range(lib.tm_vstudy_criterion_count(vs))]
-        self.maneuvers = [pystr(lib.tm_trial_setup_maneuver(lib.tm_vstudy_setup(vs, m)).name)
-                          for m in range(lib.tm_vstudy_maneuver_count(vs))]
+        self._metas = [_Meta(lib.tm_vstudy_setup(vs, m))
+                       for m in range(lib.tm_vstudy_maneuver_count(vs))]
+        self.maneuvers = [m.maneuver for m in self._metas]
         self._state = None
         self._result = None
         self._summary = None
@@ -430,7 +446,7 @@ class Study:
                 nrec = ffi.new("size_t *")
                 rec = lib.tm_vstudy_replay_record(rp, m, nrec) if record else ffi.NULL
                 rows = _record_array(rec, nrec[0] if record else 0, ncol, owned=False)
-                mans.append(Trial(setup, self, res, rows, self.seed, trial))
+                mans.append(Trial(self._metas[m], setup, self, res, rows, self.seed, trial))
         return Replay(trial, int(st), msg, params, metrics, mans)
 
     def __repr__(self):

@@ -9,7 +9,7 @@ from collections import namedtuple
 import numpy as np
 
 from terramc._lib import ffi, lib, check, cstr, pystr, new_error, load_config, error_for
-from terramc.road import Field
+from terramc._road import Field
 
 __all__ = ["trial", "TrialSetup", "Trial", "Channel"]
 
@@ -24,6 +24,28 @@ def _columns(setup):
         c = lib.tm_trial_setup_channel(setup, i)
         out.append(Channel(pystr(c.name), pystr(c.unit), pystr(c.description)))
     return out
+
+
+class _Meta:
+    """What every Trial of one set-up shares (names, units, columns), read once."""
+    __slots__ = ("maneuver", "vehicle", "circles", "metrics", "units", "descriptions",
+                 "columns", "ncol", "dtype")
+
+    def __init__(self, setup):
+        ops = lib.tm_trial_setup_maneuver(setup)
+        self.maneuver = pystr(ops.name)
+        self.vehicle = pystr(lib.tm_trial_setup_vehicle_name(setup))
+        self.circles = bool(ops.flags & lib.TM_MAN_CIRCLES)
+        self.metrics, self.units, self.descriptions = [], {}, {}
+        for i in range(lib.tm_trial_setup_result_count(setup)):
+            d = lib.tm_trial_setup_result_metric(setup, i)
+            name = pystr(d.name)
+            self.metrics.append(name)
+            self.units[name] = pystr(d.unit)
+            self.descriptions[name] = pystr(d.description)
+        self.columns = _columns(setup)
+        self.ncol = len(self.columns)
+        self.dtype = np.dtype([(c.name, np.float64) for c in self.columns])
 
 
 def _record_array(ptr, nrec, ncol, owned):
@@ -60,7 +82,7 @@ class Trial:
     road: the trial's road as a Field (x, v, z [m]) when run with road=True, else None.
     """
 
-    def __init__(self, setup, owner, res, rows, seed, trial, road=None):
+    def __init__(self, meta, setup, owner, res, rows, seed, trial, road=None):
         self._setup = setup
         self._owner = owner  # keeps the set-up (and a study) alive while the Trial is used
         self._res = res
@@ -69,31 +91,29 @@ class Trial:
         self.road = road
         self.status = int(res.status)
         self.ok = self.status == lib.TM_OK
-        self.message = pystr(res.message)
-        ops = lib.tm_trial_setup_maneuver(setup)
-        self.maneuver = pystr(ops.name)
-        self.vehicle = pystr(lib.tm_trial_setup_vehicle_name(setup))
-        self.metrics, self.units, self.descriptions = {}, {}, {}
-        for i in range(lib.tm_trial_setup_result_count(setup)):
-            d = lib.tm_trial_setup_result_metric(setup, i)
-            name, v = pystr(d.name), res.metric[i]
-            self.units[name] = pystr(d.unit)
-            self.descriptions[name] = pystr(d.description)
+        self.message = pystr(res.message) if not self.ok else ""
+        self.maneuver, self.vehicle = meta.maneuver, meta.vehicle
+        self.units, self.descriptions, self.columns = meta.units, meta.descriptions, meta.columns
+        self._dtype = meta.dtype
+        vals = res.metric
+        self.metrics = {}
+        for i, name in enumerate(meta.metrics):
+            v = vals[i]
             if math.isfinite(v):
                 self.metrics[name] = v
-        circles = bool(ops.flags & lib.TM_MAN_CIRCLES)
-        self.radius_m = np.array([res.radius[i] for i in range(res.n_radius)]) if circles else None
-        self.lateral_drift_m = (np.array([res.drift[i] for i in range(res.n_drift)])
-                                if circles else None)
+        if meta.circles:
+            self.radius_m = np.array([res.radius[i] for i in range(res.n_radius)])
+            self.lateral_drift_m = np.array([res.drift[i] for i in range(res.n_drift)])
+        else:
+            self.radius_m = self.lateral_drift_m = None
         self.solver = {"steps": int(res.steps), "rhs_evals": int(res.rhs_evals),
                        "failures": int(res.failures), "cpu_s": res.cpu_s}
-        self.columns = _columns(setup)
         self.trajectory = {c.name: rows[:, i] for i, c in enumerate(self.columns)}
 
     @property
     def table(self):
         """The trajectory as a structured array (field per column), sharing the rows' memory."""
-        dt = np.dtype([(c.name, np.float64) for c in self.columns])
+        dt = self._dtype
         return self.rows.reshape(-1).view(dt) if len(self.rows) else np.empty(0, dtype=dt)
 
     def raise_for_status(self):
@@ -160,13 +180,12 @@ class TrialSetup:
         check(lib.tm_trial_setup_create(cfg, pp, err), err)
         ffi.release(cfg)
         self._setup = ffi.gc(pp[0], lib.tm_trial_setup_free)
-        self.maneuver = pystr(lib.tm_trial_setup_maneuver(self._setup).name)
-        self.vehicle = pystr(lib.tm_trial_setup_vehicle_name(self._setup))
+        self._meta = _Meta(self._setup)
+        self.maneuver, self.vehicle = self._meta.maneuver, self._meta.vehicle
         self.seed = int(lib.tm_trial_setup_seed(self._setup))
-        self.columns = _columns(self._setup)
-        self.metric_names = [pystr(lib.tm_trial_setup_result_metric(self._setup, i).name)
-                             for i in range(lib.tm_trial_setup_result_count(self._setup))]
-        self._ncol = len(self.columns)
+        self.columns = self._meta.columns
+        self.metric_names = list(self._meta.metrics)
+        self._ncol = self._meta.ncol
         self._pool = []
         self._lock = threading.Lock()
 
@@ -231,7 +250,7 @@ class TrialSetup:
                     fld = Field._from_grid(g, lib.tm_trial_setup_road(self._setup), seed, trial)
         finally:
             self._give(w)
-        return Trial(self._setup, self, res, rows, seed, trial, fld)
+        return Trial(self._meta, self._setup, self, res, rows, seed, trial, fld)
 
     def __repr__(self):
         return "<terramc.TrialSetup %s/%s>" % (self.vehicle, self.maneuver)
