@@ -47,7 +47,6 @@ setup(
     description="ISO 8608 random roads, vehicle trials and Monte Carlo studies (libterramc) "
                 "with numpy arrays",
     packages=["terramc"],
-    package_data={"terramc": ["libterramc.so.0"]},
     python_requires=">=3.9",
     install_requires=["cffi>=1.15", "numpy>=1.21"],
     setup_requires=[],

@@ -142,7 +142,8 @@ def load_config(config, set=None):
 
     config: path of an INI file (str or os.PathLike; a [vehicle] file = ... include is
         resolved relative to it), or a dict {section: {key: value}} (values as in the INI:
-        numbers, strings, distributions such as "normal(1.5, 0.05)"). In a dict, a
+        numbers, strings, distributions such as "normal(1.5, 0.05)"; a list repeats the key,
+        e.g. {"study": {"criterion": ["x <= 6", "x >= -6"]}}). In a dict, a
         [vehicle] file is read first and relative to the current directory, as a relative
         .tir path is; messages name such values "config".
     set: optional dict {"section.key": value} or iterable of "section.key=value" strings,
@@ -176,9 +177,11 @@ def load_config(config, set=None):
             for key, value in keys.items():
                 if section == "vehicle" and key == "file":
                     continue
-                if lib.tm_config_set_value(cfg, cstr(section), cstr(key), cstr(value_text(value)),
-                                           b"config") != lib.TM_OK:
-                    raise OutOfMemory("out of memory")
+                # a list gives the key once per item (repeatable keys: [study] criterion)
+                for v in (value if isinstance(value, (list, tuple)) else [value]):
+                    if lib.tm_config_set_value(cfg, cstr(section), cstr(key), cstr(value_text(v)),
+                                               b"config") != lib.TM_OK:
+                        raise OutOfMemory("out of memory")
     else:
         check(lib.tm_config_load(cstr(config), pp, err), err)
         cfg = ffi.gc(pp[0], _free_config)

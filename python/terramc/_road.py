@@ -462,7 +462,11 @@ class Field:
         z = np.array(np.frombuffer(ffi.buffer(g.z, g.nx * g.ny * 8), dtype=np.float64)
                      .reshape(g.nx, g.ny))
         f = cls.__new__(cls)
-        f.dx, f.dy, f.seed, f.trial, f._spec = g.dx, g.dy, seed, trial, spec
+        own = None
+        if spec is not None and spec != ffi.NULL:
+            own = ffi.new("tm_road_spec *")
+            own[0] = spec[0]  # a copy: the set-up it came from may go first
+        f.dx, f.dy, f.seed, f.trial, f._spec = g.dx, g.dy, seed, trial, own
         f.z, f.nx, f.ny, f.x0, f.v0 = z, int(g.nx), int(g.ny), g.x0, g.v0
         f.x = f.x0 + np.arange(f.nx, dtype=np.float64) * f.dx
         f.v = f.v0 + np.arange(f.ny, dtype=np.float64) * f.dy

@@ -76,9 +76,10 @@ def test_threads_do_not_change_the_summary(ex, tmp_path):
         assert np.array_equal(a.table[k], b.table[k]) or k == "status" and list(a.table[k]) == list(b.table[k])
 
 
-def test_replay_and_accessors(ex, tmp_path):
+def test_replay_and_accessors(ex, tmp_path, capfd):
     s = terramc.study(ex("study_straight_B.ini"), trials=6, threads=2, out=str(tmp_path / "s"),
                       trajectories=False)
+    assert capfd.readouterr() == ("", "")              # no progress line, nothing printed
     assert s.param_names == ["maneuver.initial_heading_deg", "maneuver.lateral_offset"]
     assert s.distributions["maneuver.lateral_offset"] == "normal(0, 0.02)"
     assert s.criteria == ["deviation_front_pct <= 6", "deviation_front_pct >= -6"]
@@ -183,3 +184,18 @@ def test_cancel_from_another_thread(ex, tmp_path):
     t.join()
     with pytest.raises(terramc.InvalidArgument, match="run already"):
         st.run()
+
+
+def test_dict_config_study_equals_ini(ex, tmp_path):
+    cfg = {"road": {"class": "B", "length": 26, "width": 5, "dx": 0.1, "dy": 0.17},
+           "ground": {"model": "rigid", "mu": 0.7},
+           "vehicle": {"file": ex("vehicles/tractor.ini")},
+           "maneuver": {"type": "straight", "speed": 1.5, "distance": 20,
+                        "initial_heading_deg": "truncnormal(0, 0.5, -2, 2)",
+                        "lateral_offset": "normal(0, 0.02)"},
+           "study": {"trials": 8, "seed": 2026, "primary": "deviation_front_pct",
+                     "criterion": ["deviation_front_pct <= 6", "deviation_front_pct >= -6"]}}
+    a = terramc.study(cfg, threads=2, out=str(tmp_path / "d"), trajectories=False)
+    b = terramc.study(ex("study_straight_B.ini"), trials=8, threads=2, out=str(tmp_path / "i"),
+                      trajectories=False)
+    assert a.criteria == b.criteria and strip(a.summary) == strip(b.summary)

@@ -99,3 +99,18 @@ def test_turning_trial_radii(ex):
     t = terramc.trial(ex("tractor_turn_front.ini"), set={"maneuver.turns": 1}, record=False)
     assert t.ok and len(t.radius_m) >= 1 and t.metrics["radius_mean_m"] > 0
     assert len(t.rows) == 0
+
+
+def test_figures_same_as_cli(cli, ex, tmp_path, capfd):
+    ini = ex("tractor_straight_B.ini")
+    cli("trial", ini, "--set", "maneuver.distance=5", "--set", "road.length=11", "--out", "c",
+        "--quiet", cwd=tmp_path)
+    capfd.readouterr()
+    t = terramc.trial(ini, set={"maneuver.distance": 5, "road.length": 11}, road=True)
+    t.save(tmp_path / "p", figures=True)
+    assert capfd.readouterr() == ("", "")              # the library prints nothing
+    names = sorted(os.listdir(tmp_path / "c"))
+    assert names == sorted(os.listdir(tmp_path / "p")) and "trajectories.png" in names
+    for n in names:
+        if n.endswith(".png") or n == "trajectory.csv":
+            assert read(tmp_path / "p" / n) == read(tmp_path / "c" / n), n
