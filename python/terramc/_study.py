@@ -242,6 +242,9 @@ class Study:
             raise state.exc
         check(st, err)
         self._result = res
+        if interrupted:  # Ctrl-C as the last trial came in: the study is complete on disk
+            raise KeyboardInterrupt("study completed (%s/summary.json) as Ctrl-C arrived"
+                                    % self.out_dir)
         if trajectories:
             rp = self._replay_ws()
             with self._replay_lock:
