@@ -108,6 +108,14 @@ $(BUILD)/bench/%: bench/%.c $(BUILD)/libterramc.a
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -o $@ $< $(BUILD)/libterramc.a $(LDFLAGS) $(LDLIBS)
 
+# bench_python times the trial from C through the shared library the Python package loads
+# (the same code as Python runs: no static-versus-shared difference in the comparison)
+$(BUILD)/bench/bench_python: bench/bench_python.c $(BUILD)/libterramc.so
+	@mkdir -p $(dir $@)
+	ln -sf libterramc.so $(BUILD)/libterramc.so.0
+	$(CC) $(CPPFLAGS) $(CFLAGS) -o $@ $< -L$(BUILD) -lterramc -Wl,-rpath,$(abspath $(BUILD)) \
+	    $(LDFLAGS) $(LDLIBS)
+
 deps:
 	@scripts/install-deps.sh
 

@@ -1,15 +1,18 @@
 /*
  * bench_python.c — the C side of bench/bench_python.py (issue #14): the tractor's straight
- * trial called from C the two ways the Python package calls it, so that the script can
+ * trial called from C the two ways the Python package calls it, through the same shared
+ * library (the Makefile links this program with libterramc.so), so that the script can
  * report the package's overhead per call against the same work from C in the same run:
  *   call: what terramc.trial(ini) does — load the INI, build the set-up and a workspace,
  *         run with the trajectory recorded, free everything;
  *   run:  what TrialSetup.run() does on a re-used set-up and workspace — run with the
  *         trajectory recorded, free the record.
- * Prints, per call, the best (over 3 rounds) mean thread CPU time and wall time of N calls:
- *     c_call_cpu_s <s>  c_call_wall_s <s>  c_run_cpu_s <s>  c_run_wall_s <s>
- * one "key value" per line. Usage: bench_python [FILE.ini [N]] (defaults:
- * examples/tractor_straight_B.ini, 20). Never fails on time.
+ * N calls of each (alternating, seeds 1..N); prints the smallest and the median thread CPU
+ * time and wall time of one call, one "key value" per line:
+ *     c_call_cpu_min_s, c_call_cpu_median_s, c_call_wall_min_s, ..., c_run_wall_median_s
+ * (the smallest is what a call costs undisturbed by the other jobs of a shared machine).
+ * Usage: bench_python [FILE.ini [N]] (defaults: examples/tractor_straight_B.ini, 20).
+ * Never fails on time.
  */
 #include "terramc/vehicle.h"
 
@@ -54,6 +57,19 @@ static void one_call(const char *ini, uint64_t seed)
     tm_trial_setup_free(s);
 }
 
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Print "<key>_min_s" and "<key>_median_s" of t[0..n-1] (sorted in place). */
+static void report(const char *key, double *t, int n)
+{
+    qsort(t, (size_t)n, sizeof *t, cmp_double);
+    printf("%s_min_s %.9f\n%s_median_s %.9f\n", key, t[0], key, n % 2 ? t[n / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2]));
+}
+
 int main(int argc, char **argv)
 {
     const char *ini = argc > 1 ? argv[1] : "examples/tractor_straight_B.ini";
@@ -61,7 +77,6 @@ int main(int argc, char **argv)
     if (n < 1)
         n = 1;
     one_call(ini, 1); /* warm-up: page in code and data */
-    double best_cc = 1e30, best_cw = 1e30, best_rc = 1e30, best_rw = 1e30;
     tm_error e;
     tm_config *cfg;
     tm_trial_setup *s;
@@ -71,29 +86,34 @@ int main(int argc, char **argv)
     tm_config_free(cfg);
     if (tm_trial_work_create(s, &w, &e) != TM_OK)
         die(ini, &e);
-    for (int round = 0; round < 3; round++) {
+    double *cc = malloc((size_t)n * sizeof *cc), *cw = malloc((size_t)n * sizeof *cw);
+    double *rc = malloc((size_t)n * sizeof *rc), *rw = malloc((size_t)n * sizeof *rw);
+    if (!cc || !cw || !rc || !rw)
+        return 1;
+    for (int i = 0; i < n; i++) {
         double c0 = clock_s(CLOCK_THREAD_CPUTIME_ID), w0 = clock_s(CLOCK_MONOTONIC);
-        for (int i = 0; i < n; i++)
-            one_call(ini, (uint64_t)i + 1);
-        double cc = (clock_s(CLOCK_THREAD_CPUTIME_ID) - c0) / n, cw = (clock_s(CLOCK_MONOTONIC) - w0) / n;
+        one_call(ini, (uint64_t)i + 1);
+        cc[i] = clock_s(CLOCK_THREAD_CPUTIME_ID) - c0;
+        cw[i] = clock_s(CLOCK_MONOTONIC) - w0;
+        tm_trial_result r;
+        double *rec = NULL;
+        size_t nrec = 0;
         c0 = clock_s(CLOCK_THREAD_CPUTIME_ID);
         w0 = clock_s(CLOCK_MONOTONIC);
-        for (int i = 0; i < n; i++) {
-            tm_trial_result r;
-            double *rec = NULL;
-            size_t nrec = 0;
-            tm_trial_run(s, w, (uint64_t)i + 1, 0, &r, &rec, &nrec);
-            free(rec);
-        }
-        double rc = (clock_s(CLOCK_THREAD_CPUTIME_ID) - c0) / n, rw = (clock_s(CLOCK_MONOTONIC) - w0) / n;
-        if (cc < best_cc) best_cc = cc;
-        if (cw < best_cw) best_cw = cw;
-        if (rc < best_rc) best_rc = rc;
-        if (rw < best_rw) best_rw = rw;
+        tm_trial_run(s, w, (uint64_t)i + 1, 0, &r, &rec, &nrec);
+        free(rec);
+        rc[i] = clock_s(CLOCK_THREAD_CPUTIME_ID) - c0;
+        rw[i] = clock_s(CLOCK_MONOTONIC) - w0;
     }
     tm_trial_work_free(w);
     tm_trial_setup_free(s);
-    printf("c_call_cpu_s %.9f\nc_call_wall_s %.9f\nc_run_cpu_s %.9f\nc_run_wall_s %.9f\n", best_cc,
-           best_cw, best_rc, best_rw);
+    report("c_call_cpu", cc, n);
+    report("c_call_wall", cw, n);
+    report("c_run_cpu", rc, n);
+    report("c_run_wall", rw, n);
+    free(cc);
+    free(cw);
+    free(rc);
+    free(rw);
     return 0;
 }
