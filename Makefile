@@ -5,8 +5,11 @@
 #   make demo       install missing packages, build, run the default example
 #   make bench      build and run the benchmarks (times and ratios, never pass/fail)
 #   make install    PREFIX=/usr/local: binary, headers, libraries, pkg-config file
+#   make fuzz       build the libFuzzer harnesses of tests/fuzz/ with clang (build/fuzz) and
+#                   fuzz each for FUZZ_TIME seconds (default 60), FUZZ_JOBS at a time
 #
-# BUILD selects the output directory; SANITIZE=1 builds with -fsanitize=address,undefined.
+# BUILD selects the output directory; SANITIZE=1 builds with -fsanitize=address,undefined;
+# SANITIZE=fuzz (clang only, used by make fuzz) adds libFuzzer's coverage instrumentation.
 
 BUILD    ?= build
 PREFIX   ?= /usr/local
@@ -28,6 +31,14 @@ ifeq ($(SANITIZE),1)
 SANFLAGS  = -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
 CFLAGS   += $(SANFLAGS)
 CXXFLAGS += $(SANFLAGS)
+LDFLAGS  += $(SANFLAGS)
+endif
+ifeq ($(SANITIZE),fuzz)
+SANFLAGS  = -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer \
+            -fno-sanitize-recover=undefined
+# clang does not know some of gcc's warning names in the sources' #pragma GCC diagnostic
+CFLAGS   += $(SANFLAGS) -Wno-unknown-warning-option
+CXXFLAGS += $(SANFLAGS) -Wno-unknown-warning-option
 LDFLAGS  += $(SANFLAGS)
 endif
 
@@ -71,7 +82,56 @@ $(TESTS): | $(MC_HELPERS)
 $(BUILD)/tests/test_montecarlo: tests/mc_driver.c
 # ------------------------------------------------------------------------------------------
 
-.PHONY: all deps check test test-asan demo bench install clean
+# ---- fuzzing (issue #16, tests/fuzz/README.md) ------------------------------------------
+# tests/fuzz/fuzz_NAME.c are libFuzzer harnesses (LLVMFuzzerTestOneInput) with seed corpora in
+# tests/fuzz/corpus/NAME/. make check replays every corpus file once through
+# BUILD/tests/test_fuzz_corpus (gcc, no libFuzzer: each harness compiled with its entry points
+# renamed to fuzz_NAME_one / fuzz_NAME_init). make fuzz builds the library and the harnesses
+# with clang -fsanitize=fuzzer-no-link,address,undefined in FUZZ_BUILD (MPI=0: a study in one
+# process) and runs scripts/fuzz.sh.
+FUZZ_SRC    := $(wildcard tests/fuzz/fuzz_*.c)
+FUZZ_NAMES  := $(FUZZ_SRC:tests/fuzz/fuzz_%.c=%)
+FUZZ_BUILD  ?= build/fuzz
+FUZZ_TIME   ?= 60
+FUZZ_JOBS   ?= 1
+FUZZ_CC     ?= clang
+FUZZ_CXX    ?= clang++
+FUZZ_CPPFLAGS = -Itests/fuzz -Imontecarlo -DTM_FUZZ_SRCDIR='"$(CURDIR)"'
+ifeq ($(SANITIZE),fuzz)
+FUZZ_RENAME  =
+else
+FUZZ_RENAME  = -DLLVMFuzzerTestOneInput=fuzz_$*_one -DLLVMFuzzerInitialize=fuzz_$*_init
+endif
+FUZZ_OBJ    := $(FUZZ_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/obj/tests/fuzz/fuzzutil.o
+
+$(BUILD)/obj/tests/fuzz/fuzz_%.o: tests/fuzz/fuzz_%.c tests/fuzz/fuzzutil.h $(HEADERS) montecarlo/mc_internal.h
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(FUZZ_CPPFLAGS) $(CFLAGS) $(FUZZ_RENAME) -c $< -o $@
+
+$(BUILD)/obj/tests/fuzz/fuzzutil.o: tests/fuzz/fuzzutil.c tests/fuzz/fuzzutil.h $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(FUZZ_CPPFLAGS) $(CFLAGS) -c $< -o $@
+
+# the corpus replay of make check: one cmocka test per harness and corpus file
+$(BUILD)/tests/test_fuzz_corpus: tests/test_fuzz_corpus.c tests/testutil.h $(FUZZ_OBJ) $(BUILD)/libterramc.a
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) -Itests $(CFLAGS) -DFUZZ_HARNESSES='$(foreach n,$(FUZZ_NAMES),X($(n)))' \
+	    -o $@ $< $(FUZZ_OBJ) $(BUILD)/libterramc.a $(LDFLAGS) $(LDLIBS) -lcmocka
+
+# a libFuzzer binary (in the SANITIZE=fuzz build), linked by the C++ driver for UBSan's C++ part
+$(BUILD)/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(BUILD)/obj/tests/fuzz/fuzzutil.o $(BUILD)/libterramc.a
+	$(CXX) $(LDFLAGS) -fsanitize=fuzzer -o $@ $^ $(LDLIBS)
+
+fuzz-bins: $(FUZZ_NAMES:%=$(BUILD)/fuzz_%)
+
+fuzz-build:
+	$(MAKE) -j2 BUILD=$(FUZZ_BUILD) CC=$(FUZZ_CC) CXX=$(FUZZ_CXX) SANITIZE=fuzz OPT=-O1 MPI=0 fuzz-bins
+
+fuzz: deps fuzz-build
+	@FUZZ_TIME=$(FUZZ_TIME) FUZZ_JOBS=$(FUZZ_JOBS) scripts/fuzz.sh $(FUZZ_BUILD) $(FUZZ_NAMES)
+# ------------------------------------------------------------------------------------------
+
+.PHONY: all deps check test test-asan demo bench install clean fuzz fuzz-build fuzz-bins
 .DEFAULT_GOAL := all
 
 all: $(BUILD)/libterramc.a $(BUILD)/libterramc.so $(BUILD)/terramc $(EXAMPLES)

@@ -13,6 +13,9 @@ PACKAGES=(
   libinih-dev libcjson-dev
   # test framework
   libcmocka-dev
+  # fuzzing (make fuzz): clang, and its runtimes (libFuzzer libclang_rt.fuzzer, ASan, UBSan),
+  # which Debian 12 ships in libclang-rt-14-dev, only a Recommends of clang-14
+  clang libclang-rt-14-dev
   # meshes (CGAL and what it needs)
   libcgal-dev libeigen3-dev libgmp-dev libmpfr-dev
   # figures (only the OpenCV modules we use, not the full libopencv-dev)
