@@ -13,7 +13,9 @@
 #   FUZZ_TIME     seconds per harness (default 60)
 #   FUZZ_JOBS     harnesses fuzzed at once (default 1; each uses one core)
 #   FUZZ_TIMEOUT  seconds one input may take before it counts as a hang (default 10)
-#   FUZZ_RSS_MB   memory one harness may use before it counts as a failure (default 2048)
+#   FUZZ_RSS_MB   memory one harness may use, and the largest single allocation, before it
+#                 counts as a failure (default 3072: above the 2 GiB default memory limit of
+#                 a road plan, tm_road_spec.mem_limit, which a valid INI may reach)
 #   FUZZ_MERGE    1: merge new coverage into the repository corpus (default 0)
 #   FUZZ_ARGS     more libFuzzer options, e.g. "-seed=1 -max_len=8192"
 set -u
@@ -23,7 +25,7 @@ shift
 time=${FUZZ_TIME:-60}
 jobs=${FUZZ_JOBS:-1}
 timeout=${FUZZ_TIMEOUT:-10}
-rss=${FUZZ_RSS_MB:-2048}
+rss=${FUZZ_RSS_MB:-3072}
 merge=${FUZZ_MERGE:-0}
 extra=${FUZZ_ARGS:-}
 case "$time$jobs$timeout$rss" in *[!0-9]*) echo "fuzz: FUZZ_TIME, FUZZ_JOBS, FUZZ_TIMEOUT and FUZZ_RSS_MB are whole numbers" >&2; exit 2;; esac
