@@ -8,7 +8,8 @@
 # repository's corpus is not changed; FUZZ_MERGE=1 afterwards merges the inputs that add
 # coverage into tests/fuzz/corpus/NAME (libFuzzer -merge=1). A crashing input (crash-*,
 # leak-*, timeout-*, oom-*) is saved in BUILD/crashes/NAME/ and named in the table; the
-# harness's output is in BUILD/logs/NAME.log.
+# harness's output is in BUILD/logs/NAME.log. tests/fuzz/NAME.options, when present, holds more
+# libFuzzer options for that harness (lines starting with # are comments).
 #
 #   FUZZ_TIME     seconds per harness (default 60)
 #   FUZZ_JOBS     harnesses fuzzed at once (default 1; each uses one core)
@@ -46,12 +47,14 @@ fuzz_one() {
   rm -rf "$w"; mkdir -p "$w" "$c" "$tmp/$n"
   if [ -d "tests/fuzz/corpus/$n" ]; then cp -p "tests/fuzz/corpus/$n"/* "$w"/ 2>/dev/null; fi
   [ -f "tests/fuzz/$n.dict" ] && dict="-dict=tests/fuzz/$n.dict"
+  local opts=""
+  [ -f "tests/fuzz/$n.options" ] && opts=$(grep -v '^#' "tests/fuzz/$n.options" | tr '\n' ' ')
   # shellcheck disable=SC2086
   TMPDIR="$tmp/$n" TM_SOURCE_DIR="$src" \
     ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}" \
     UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}" \
     "$bin" -max_total_time="$time" -timeout="$timeout" -rss_limit_mb="$rss" \
-      -print_final_stats=1 -artifact_prefix="$c/" $dict $extra "$w" >"$log" 2>&1
+      -print_final_stats=1 -artifact_prefix="$c/" $dict $opts $extra "$w" >"$log" 2>&1
   rc=$?
   local execs rate corpus art
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
