@@ -116,6 +116,7 @@ $(BUILD)/obj/tests/fuzz/fuzzutil.o: tests/fuzz/fuzzutil.c tests/fuzz/fuzzutil.h 
 $(BUILD)/tests/test_fuzz_corpus: tests/test_fuzz_corpus.c tests/testutil.h $(FUZZ_OBJ) $(BUILD)/libterramc.a
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) -Itests $(CFLAGS) -DFUZZ_HARNESSES='$(foreach n,$(FUZZ_NAMES),X($(n)))' \
+	    -DTM_FUZZ_SRCDIR='"$(CURDIR)"' \
 	    -o $@ $< $(FUZZ_OBJ) $(BUILD)/libterramc.a $(LDFLAGS) $(LDLIBS) -lcmocka
 
 # a libFuzzer binary (in the SANITIZE=fuzz build), linked by the C++ driver for UBSan's C++ part

@@ -57,11 +57,16 @@ typedef struct fcase {
     char name[512];
 } fcase;
 
+#ifndef TM_FUZZ_SRCDIR
+#define TM_FUZZ_SRCDIR "."
+#endif
+
+/* The corpora of the source tree: $TM_SOURCE_DIR, else the tree the test was built in. */
 static const char *corpus_root(void)
 {
     const char *s = getenv("TM_SOURCE_DIR");
     static char buf[512];
-    snprintf(buf, sizeof buf, "%s/tests/fuzz/corpus", s && *s ? s : ".");
+    snprintf(buf, sizeof buf, "%s/tests/fuzz/corpus", s && *s ? s : TM_FUZZ_SRCDIR);
     return buf;
 }
 
