@@ -3,7 +3,7 @@
  * it: tm_crg_read on the input written as road.crg, then the grid sampled (tm_grid_sample,
  * tm_grid_sample_cubic) and written back with tm_crg_write and read again: the round trip
  * must be accepted and give the same grid (sizes, spacings and origin exactly, heights within
- * the writer's 5e-8 m for |z| < 10 m, missing samples missing).
+ * the writer's 5e-8 m, plus rounding of the double, for |z| < 10 m, missing samples missing).
  *
  * Input: the .crg file's bytes.
  */
@@ -55,7 +55,9 @@ static void roundtrip(const tm_grid *g)
     }
     for (size_t i = 0; i < g->nx * g->ny; i++) {
         double a = g->z[i], c = b->z[i];
-        if (isnan(a) != isnan(c) || (!isnan(a) && fabs(a) < 10.0 && !(fabs(a - c) <= 5e-8))) {
+        /* 5e-8 is half a unit of the 7th decimal; the decimal value itself is a double, so
+         * the error may exceed it by a few ulps (e.g. 0.00060605 -> 0.0006061) */
+        if (isnan(a) != isnan(c) || (!isnan(a) && fabs(a) < 10.0 && !(fabs(a - c) <= 5e-8 + 2e-15))) {
             fprintf(stderr, "round trip changed z[%zu]: %.17g -> %.17g\n", i, a, c);
             abort();
         }
