@@ -16,6 +16,8 @@
 #include <cjson/cJSON.h>
 
 #include <errno.h>
+#include <stdint.h>
+#include <stdio.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -201,6 +203,27 @@ static tm_status get_num(const cJSON *o, const char *key, const char *path, doub
     return TM_OK;
 }
 
+/* The width and height a PNG declares, read from its IHDR chunk (PNG, ISO/IEC 15948 §5.2 and
+ * §11.2.2: the 8-byte signature, then the IHDR chunk's length 13, "IHDR", width and height as
+ * 4-byte big-endian numbers). Read before decoding, so that a header declaring 32767 x 32767
+ * pixels is refused against the sidecar without the decoder allocating for it. */
+static tm_status png_declared_size(const char *path, double *w, double *h, tm_error *err)
+{
+    static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', 0x0d, 0x0a, 0x1a, 0x0a};
+    unsigned char b[24];
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return tm_error_set(err, TM_EIO, "cannot read '%s': %s", path, strerror(errno));
+    size_t got = fread(b, 1, sizeof b, f);
+    fclose(f);
+    if (got != sizeof b || memcmp(b, sig, sizeof sig) || memcmp(b + 12, "IHDR", 4))
+        return tm_error_set(err, TM_EFORMAT, "'%s' is not a PNG file (no PNG signature and IHDR header)",
+                            path);
+    *w = (double)(((uint32_t)b[16] << 24) | ((uint32_t)b[17] << 16) | ((uint32_t)b[18] << 8) | b[19]);
+    *h = (double)(((uint32_t)b[20] << 24) | ((uint32_t)b[21] << 16) | ((uint32_t)b[22] << 8) | b[23]);
+    return TM_OK;
+}
+
 tm_status tm_heightmap16_read(const char *png_path, tm_heightmap16 **out, tm_error *err)
 {
     *out = NULL;
@@ -239,6 +262,12 @@ tm_status tm_heightmap16_read(const char *png_path, tm_heightmap16 **out, tm_err
         !(ny >= 1 && ny <= TM_IMAGE_MAX_SIDE && ny == floor(ny)))
         return tm_error_set(err, TM_EFORMAT, "'%s': nx = %g, ny = %g must be whole numbers in [1, %d]",
                             side, nx, ny, TM_IMAGE_MAX_SIDE);
+    double dw = 0, dh = 0;
+    if ((st = png_declared_size(png_path, &dw, &dh, err)) != TM_OK)
+        return st;
+    if (dw != nx || dh != ny)
+        return tm_error_set(err, TM_EFORMAT, "'%s' is %.0fx%.0f pixels but its sidecar '%s' says nx = %g, ny = %g",
+                            png_path, dw, dh, side, nx, ny);
     uint16_t *pix;
     int w, h;
     st = tm_png16_read(png_path, &pix, &w, &h, err);
