@@ -117,11 +117,22 @@ void tm_atomic_abort(tm_atomic_file *f);
 
 /* ---------------------------------------------------------------- configuration (INI) */
 
+/** Largest INI file tm_config_load reads (each of the main file and its vehicle file). */
+#define TM_CONFIG_MAX_BYTES (64u * 1024u)
+
 /**
  * An INI configuration: ordered (section, key, value) entries with the file and line each
  * came from, read with inih. A key `file` in [vehicle] includes a vehicle file (path
  * relative to the including file) whose entries come first, so the main file's [vehicle]
- * keys override it. Later duplicates override earlier ones.
+ * keys override it; --set (tm_config_set) overrides both.
+ *
+ * tm_config_load refuses (TM_EFORMAT, "file:line: ..." naming both lines where two are
+ * involved): a path that is not a regular file, a file over TM_CONFIG_MAX_BYTES, control
+ * bytes (other than tab, and CR before LF), a line other than a comment longer than inih's
+ * line buffer (198 characters with Debian's libinih: INI_MAX_LINE 200 less the newline and
+ * the NUL; leading blanks not counted), lines inih cannot parse, and a section or a key given
+ * twice in one file — except [study] criterion, which may repeat (one criterion each). A
+ * UTF-8 byte-order mark is skipped; leading blanks are ignored (no multi-line values).
  */
 typedef struct tm_config tm_config;
 
@@ -142,6 +153,31 @@ const char *tm_config_get(const tm_config *cfg, const char *section, const char 
 size_t tm_config_count(const tm_config *cfg);
 void tm_config_entry(const tm_config *cfg, size_t i, const char **section, const char **key,
                      const char **value, const char **where);
+/**
+ * The number syntax of every input value (INI, --set, .tir, distributions): blanks, an
+ * optional sign, decimal digits with an optional '.', an optional exponent (e or E, sign,
+ * digits), blanks; the value must be finite and representable (no overflow or underflow).
+ * Hexadecimal, "inf", "nan" and trailing text are refused. TM_OK and *value (when not NULL),
+ * or TM_EINVAL.
+ */
+tm_status tm_parse_number(const char *text, double *value);
+
+/**
+ * Copy text into buf (len bytes, always NUL-terminated, cut when full) with every control
+ * byte (below 0x20, and 0x7f) written as \xNN, so that input quoted in a message cannot
+ * reach the terminal raw. Returns buf.
+ */
+const char *tm_text_escape(const char *text, char *buf, size_t len);
+
+/**
+ * Read a whole input file: a regular file (a directory, device, FIFO or socket is refused
+ * with TM_EFORMAT without reading it) of at most max_bytes (TM_ELIMIT when larger). *text
+ * (caller frees) is NUL-terminated, *len (optional) its length; NUL bytes inside are kept.
+ * TM_EIO with the reason when the file cannot be opened or read, TM_ENOMEM.
+ */
+tm_status tm_read_input_file(const char *path, size_t max_bytes, char **text, size_t *len,
+                             tm_error *err);
+
 /** Canonical text of the configuration ("[section]\nkey = value\n" in a fixed order, after
  *  overrides): the fingerprint of a study. Caller frees. */
 char *tm_config_canonical(const tm_config *cfg);
