@@ -66,7 +66,7 @@ static const char *const arg_names[5][4] = {
     {"value"}, {"mean", "sd"}, {"lo", "hi"}, {"mean", "sd", "lo", "hi"}, {"mu", "sigma"}};
 
 static const char *const valid_forms =
-    "a number, normal(mean, sd), uniform(lo, hi), truncnormal(mean, sd, lo, hi) or "
+    "a decimal number, normal(mean, sd), uniform(lo, hi), truncnormal(mean, sd, lo, hi) or "
     "lognormal(mu, sigma)";
 
 tm_status tm_dist_make(tm_dist_kind kind, const double *p, tm_dist *dist, tm_error *err)
@@ -151,7 +151,7 @@ static const char *skip_ws(const char *s)
     return s;
 }
 
-/* A number from s up to (not including) end, surrounding blanks allowed. */
+/* A number (tm_parse_number) from s up to (not including) end, surrounding blanks allowed. */
 static int parse_number(const char *s, const char *end, double *v)
 {
     while (s < end && isspace((unsigned char)*s))
@@ -163,15 +163,33 @@ static int parse_number(const char *s, const char *end, double *v)
     char buf[64];
     memcpy(buf, s, (size_t)(end - s));
     buf[end - s] = '\0';
-    char *stop;
-    *v = strtod(buf, &stop);
-    return stop != buf && *stop == '\0';
+    return tm_parse_number(buf, v) == TM_OK; /* decimal and finite: no hex, inf or nan */
+}
+
+/* A truncation bound: a number, or inf / +inf / -inf (case-insensitive) for none. */
+static int parse_bound(const char *s, const char *end, double *v)
+{
+    if (parse_number(s, end, v))
+        return 1;
+    while (s < end && isspace((unsigned char)*s))
+        s++;
+    while (end > s && isspace((unsigned char)end[-1]))
+        end--;
+    int neg = s < end && *s == '-';
+    if (s < end && (*s == '-' || *s == '+'))
+        s++;
+    if (end - s != 3 || strncasecmp(s, "inf", 3) != 0)
+        return 0;
+    *v = neg ? -INFINITY : INFINITY;
+    return 1;
 }
 
 tm_status tm_dist_parse(const char *text, tm_dist *dist, tm_error *err)
 {
     if (!text)
         return tm_error_set(err, TM_EINVAL, "missing distribution (valid: %s)", valid_forms);
+    char q[201]; /* the text as quoted in messages: at most 200 bytes, control bytes escaped */
+    tm_text_escape(text, q, sizeof q);
     const char *s = skip_ws(text);
     const char *end = s + strlen(s);
     while (end > s && isspace((unsigned char)end[-1]))
@@ -189,8 +207,8 @@ tm_status tm_dist_parse(const char *text, tm_dist *dist, tm_error *err)
         size_t nlen = (size_t)(s - name);
         const char *open = skip_ws(s);
         if (nlen == 0 || open >= end || *open != '(' || end[-1] != ')')
-            return tm_error_set(err, TM_EINVAL, "'%.200s' is not a number or a distribution "
-                                "(valid: %s)", text, valid_forms);
+            return tm_error_set(err, TM_EINVAL, "'%s' is not a number or a distribution "
+                                "(valid: %s)", q, valid_forms);
         static const tm_dist_kind kinds[] = {TM_DIST_NORMAL, TM_DIST_UNIFORM,
                                              TM_DIST_TRUNCNORMAL, TM_DIST_LOGNORMAL};
         int found = -1;
@@ -199,8 +217,8 @@ tm_status tm_dist_parse(const char *text, tm_dist *dist, tm_error *err)
                 strncasecmp(kind_name(kinds[k]), name, nlen) == 0)
                 found = k;
         if (found < 0)
-            return tm_error_set(err, TM_EINVAL, "unknown distribution '%.*s' in '%.200s' "
-                                "(valid: %s)", (int)(nlen > 64 ? 64 : nlen), name, text,
+            return tm_error_set(err, TM_EINVAL, "unknown distribution '%.*s' in '%s' "
+                                "(valid: %s)", (int)(nlen > 64 ? 64 : nlen), name, q,
                                 valid_forms);
         kind = kinds[found];
         int want = kind_arity(kind);
@@ -212,8 +230,8 @@ tm_status tm_dist_parse(const char *text, tm_dist *dist, tm_error *err)
         if (skip_ws(a) == close)
             count = 0;
         if (count != want)
-            return tm_error_set(err, TM_EINVAL, "'%.200s': %s takes %d arguments (%s%s%s%s%s%s%s), "
-                                "got %d", text, kind_name(kind), want, arg_names[kind][0],
+            return tm_error_set(err, TM_EINVAL, "'%s': %s takes %d arguments (%s%s%s%s%s%s%s), "
+                                "got %d", q, kind_name(kind), want, arg_names[kind][0],
                                 want > 1 ? ", " : "", want > 1 ? arg_names[kind][1] : "",
                                 want > 2 ? ", " : "", want > 2 ? arg_names[kind][2] : "",
                                 want > 3 ? ", " : "", want > 3 ? arg_names[kind][3] : "",
@@ -222,12 +240,17 @@ tm_status tm_dist_parse(const char *text, tm_dist *dist, tm_error *err)
             const char *c = a;
             while (c < close && *c != ',')
                 c++;
-            if (!parse_number(a, c, &v[i])) {
+            int bound = kind == TM_DIST_TRUNCNORMAL && i >= 2;
+            if (!(bound ? parse_bound(a, c, &v[i]) : parse_number(a, c, &v[i]))) {
                 const char *b = skip_ws(a), *e = c;
                 while (e > b && isspace((unsigned char)e[-1]))
                     e--;
-                return tm_error_set(err, TM_EINVAL, "'%.200s': %s = '%.*s' is not a number",
-                                    text, arg_names[kind][i], (int)(e - b > 64 ? 64 : e - b), b);
+                char arg[65], qa[260];
+                size_t al = (size_t)(e - b > 64 ? 64 : e - b);
+                memcpy(arg, b, al);
+                arg[al] = '\0';
+                return tm_error_set(err, TM_EINVAL, "'%s': %s = '%s' is not a decimal number",
+                                    q, arg_names[kind][i], tm_text_escape(arg, qa, sizeof qa));
             }
             a = c + 1;
         }
@@ -237,7 +260,7 @@ tm_status tm_dist_parse(const char *text, tm_dist *dist, tm_error *err)
     tm_error e;
     tm_status st = tm_dist_make(kind, v, dist, &e);
     if (st != TM_OK)
-        return tm_error_set(err, st, "'%.200s': %s", text, e.message);
+        return tm_error_set(err, st, "'%s': %s", q, e.message);
     return TM_OK;
 }
 

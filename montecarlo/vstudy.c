@@ -187,9 +187,9 @@ static int study_num(const tm_config *cfg, const char *key, int whole, double lo
     const char *sv = tm_config_get(cfg, "study", key, &where);
     if (!sv)
         return 0;
-    char *end;
-    double v = strtod(sv, &end);
-    int ok = !*end && (open ? (v > lo && v < hi) : (v >= lo && v <= hi)) && (!whole || v == floor(v));
+    double v = 0.0;
+    int ok = tm_parse_number(sv, &v) == TM_OK && (open ? (v > lo && v < hi) : (v >= lo && v <= hi)) &&
+             (!whole || v == floor(v));
     if (!ok) {
         tm_error_set(err, TM_EINVAL, "%s: [study] %s = '%s' is not valid: %s", where, key, sv, range);
         return -1;

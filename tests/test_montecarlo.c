@@ -243,7 +243,7 @@ static void test_dist_parse(void **state)
     parse_bad("truncnormal(0, 1, 10, 11)", "[10, 11]", "at least 1e-09");
     parse_bad("truncnormal(0, 1, 2, 2)", "[2, 2]", NULL);
     parse_bad("truncnormal(5, 0, 0, 1)", "mean = 5", NULL);
-    parse_bad("normal(nan, 1)", "mean = nan", "finite");
+    parse_bad("normal(nan, 1)", "mean = 'nan'", "decimal");
     parse_bad("nan", "'nan'", NULL);
     parse_bad("inf", "'inf'", NULL);
     parse_bad("normal(1)", "takes 2 arguments", "got 1");
@@ -254,6 +254,25 @@ static void test_dist_parse(void **state)
     parse_bad("", "not a number", NULL);
     parse_bad("1.5.2", "'1.5.2'", NULL);
     parse_bad(NULL, "missing", NULL);
+    /* decimal finite numbers only (issue #16 case 11): no hexadecimal, inf, nan or overflow;
+     * only truncnormal's bounds may be +-inf (one-sided truncation) */
+    parse_bad("0x10", "'0x10'", NULL);
+    parse_bad("normal(0x10, 1)", "mean = '0x10'", "decimal");
+    parse_bad("uniform(0, 1e999)", "hi = '1e999'", NULL);
+    parse_bad("normal(1, inf)", "sd = 'inf'", NULL);
+    parse_bad("truncnormal(0, 1, nan, 1)", "lo = 'nan'", NULL);
+    parse_bad("truncnormal(0, 1, -infinity, 1)", "lo = '-infinity'", NULL);
+    d = parse_ok("truncnormal(10, 2, -INF, 6)");
+    assert_true(isinf(d.p[2]) && d.p[2] < 0);
+    d = parse_ok("truncnormal(0, 1, -1, +inf)");
+    assert_true(isinf(d.p[3]) && d.p[3] > 0);
+    d = parse_ok(" 1.5E+2 ");
+    assert_double_equal(d.p[0], 150.0, 0);
+    d = parse_ok("normal(-.5, 5.)");
+    assert_double_equal(d.p[0], -0.5, 0);
+    assert_double_equal(d.p[1], 5.0, 0);
+    /* the whole text is quoted, control bytes escaped (issue #16 case 17) */
+    parse_bad("normal(1, \x1b[31m)", "sd = '\\x1b[31m'", "'normal(1, \\x1b[31m)'");
     double bad[2] = {0, -1};
     assert_int_equal(tm_dist_make(TM_DIST_NORMAL, bad, &d, NULL), TM_EINVAL);
     assert_int_equal(tm_dist_make((tm_dist_kind)9, bad, &d, NULL), TM_EINVAL);

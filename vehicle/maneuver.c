@@ -99,7 +99,9 @@ tm_status vi_direction(const tm_config *cfg, int *direction, tm_error *err)
         *direction = -1;
         return TM_OK;
     }
-    return tm_error_set(err, TM_EINVAL, "%s: [maneuver] direction = '%s' is not valid: use one of left, right", where, v);
+    char q[300];
+    return tm_error_set(err, TM_EINVAL, "%s: [maneuver] direction = '%s' is not valid: use one of left, right", where,
+                        vi_as_written(cfg, "maneuver", "direction", q, sizeof q));
 }
 
 /* ================================================================ metric sink */

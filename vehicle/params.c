@@ -8,6 +8,7 @@
 #include <ctype.h>
 #include <errno.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -15,21 +16,24 @@
 #define M_PI 3.14159265358979323846
 #endif
 
+const char *vi_range_text(const tm_param_def *d, char *buf, size_t len)
+{
+    snprintf(buf, len, "%s%g, %g]%s%s", (d->flags & TM_PARAM_LO_OPEN) ? "(" : "[", d->lo, d->hi,
+             d->unit && *d->unit ? " " : "", d->unit ? d->unit : "");
+    return buf;
+}
+
 tm_status tm_param_check(const tm_param_def *d, const char *section, double v, const char *where,
                          tm_error *err)
 {
     const char *w = where ? where : "", *sep = where ? ": " : "";
     if (!isfinite(v))
         return tm_error_set(err, TM_EINVAL, "%s%s[%s] %s = %g is not a finite number", w, sep, section, d->key, v);
-    if ((d->flags & TM_PARAM_LO_OPEN) && !(v > d->lo))
-        return d->lo == 0.0
-                   ? tm_error_set(err, TM_EINVAL, "%s%s[%s] %s = %g %s is out of range: it must be > 0 (at most %g)", w,
-                                  sep, section, d->key, v, d->unit, d->hi)
-                   : tm_error_set(err, TM_EINVAL, "%s%s[%s] %s = %g %s is out of range: valid range (%g, %g] %s", w, sep,
-                                  section, d->key, v, d->unit, d->lo, d->hi, d->unit);
-    if (v < d->lo || v > d->hi)
-        return tm_error_set(err, TM_EINVAL, "%s%s[%s] %s = %g %s is out of range: valid range [%g, %g] %s", w, sep,
-                            section, d->key, v, d->unit, d->lo, d->hi, d->unit);
+    if (((d->flags & TM_PARAM_LO_OPEN) ? !(v > d->lo) : v < d->lo) || v > d->hi) {
+        char range[96];
+        return tm_error_set(err, TM_EINVAL, "%s%s[%s] %s = %g %s is out of range: valid range %s", w, sep, section,
+                            d->key, v, d->unit, vi_range_text(d, range, sizeof range));
+    }
     return TM_OK;
 }
 
@@ -49,24 +53,44 @@ static double from_si(const tm_param_def *d, double v)
     return d->scale != 0.0 ? v / d->scale : v;
 }
 
-tm_status vi_number(const tm_config *cfg, const char *sec, const char *key, const char *unit, double lo,
-                    double hi, int *given, double *out, tm_error *err)
+tm_status vi_number(const tm_config *cfg, const char *sec, const tm_param_def *d, int *given, double *out,
+                    tm_error *err)
 {
     const char *where = NULL;
-    const char *v = tm_config_get(cfg, sec, key, &where);
+    const char *v = tm_config_get(cfg, sec, d->key, &where);
     *given = v != NULL;
     if (!v)
         return TM_OK;
-    char *end;
-    errno = 0;
-    double x = strtod(v, &end);
-    while (*end && isspace((unsigned char)*end))
-        end++;
-    if (end == v || *end || errno == ERANGE || !isfinite(x))
-        return tm_error_set(err, TM_EINVAL, "%s: [%s] %s = '%s' is not a number (valid range [%g, %g] %s)", where, sec,
-                            key, v, lo, hi, unit);
+    double x;
+    if (tm_parse_number(v, &x) != TM_OK) {
+        char q[300], range[96];
+        return tm_error_set(err, TM_EINVAL, "%s: [%s] %s = '%s' is not a decimal number (valid range %s)", where, sec,
+                            d->key, vi_as_written(cfg, sec, d->key, q, sizeof q), vi_range_text(d, range, sizeof range));
+    }
     *out = x;
     return TM_OK;
+}
+
+const char *vi_as_written(const tm_config *cfg, const char *sec, const char *key, char *buf, size_t len)
+{
+    const char *where = NULL;
+    const char *v = tm_config_get(cfg, sec, key, &where);
+    if (!v)
+        return tm_text_escape("", buf, len);
+    const char *shown = v;
+    if (!strchr(v, '(') && where) {
+        /* a study replaces a distribution by its mean, keeping the distribution's origin */
+        for (size_t i = tm_config_count(cfg); i-- > 0;) {
+            const char *s, *k, *val, *wh;
+            tm_config_entry(cfg, i, &s, &k, &val, &wh);
+            if (val == v || strcmp(s, sec) || strcmp(k, key))
+                continue;
+            if (!strcmp(wh, where) && strchr(val, '('))
+                shown = val;
+            break;
+        }
+    }
+    return tm_text_escape(shown, buf, len);
 }
 
 tm_status vi_params_parse(const tm_config *cfg, const char *sec, const tm_param_def *defs, size_t n,
@@ -77,7 +101,7 @@ tm_status vi_params_parse(const tm_config *cfg, const char *sec, const tm_param_
         double *field = (double *)((char *)params + d->offset);
         double x = from_si(d, *field); /* the default, in the key's unit */
         int given;
-        tm_status st = vi_number(cfg, sec, d->key, d->unit, d->lo, d->hi, &given, &x, err);
+        tm_status st = vi_number(cfg, sec, d, &given, &x, err);
         if (st != TM_OK)
             return st;
         if (given) {

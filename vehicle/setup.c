@@ -47,13 +47,13 @@ static const char *get_word(parse_ctx *pc, const char *sec, const char *key, con
     for (size_t i = 0; allowed[i]; i++)
         if (!strcmp(v, allowed[i]))
             return allowed[i];
-    char list[256] = "";
+    char list[256] = "", q[300];
     for (size_t i = 0; allowed[i]; i++) {
         strncat(list, i ? ", " : "", sizeof list - strlen(list) - 1);
         strncat(list, allowed[i], sizeof list - strlen(list) - 1);
     }
     pc->st = tm_error_set(pc->err, TM_EINVAL, "%s: [%s] %s = '%s' is not valid: use one of %s", where,
-                          sec, key, v, list);
+                          sec, key, vi_as_written(pc->cfg, sec, key, q, sizeof q), list);
     return def;
 }
 
@@ -145,7 +145,7 @@ static tm_status check_keys(const tm_config *cfg, const tm_vehicle_ops *ops, tm_
     for (size_t i = 0; i < tm_config_count(cfg); i++) {
         const char *sec, *key, *where;
         tm_config_entry(cfg, i, &sec, &key, NULL, &where);
-        char list[1024] = "";
+        char list[1024] = "", q[300];
         int ok;
         if (!strcmp(sec, "road") || !strcmp(sec, "solver")) {
             const char *const *w = !strcmp(sec, "road") ? ROAD_KEYS : SOLVER_KEYS;
@@ -162,13 +162,14 @@ static tm_status check_keys(const tm_config *cfg, const tm_vehicle_ops *ops, tm_
             if (!strcmp(key, "file") || !strcmp(key, "model") || vi_params_find(defs, npar, key) || in_words(ops->text_keys, key))
                 continue;
             return tm_error_set(err, TM_EINVAL, "%s: unknown key '%s' in [vehicle] for model %s (see docs/vehicles.md for its parameters)",
-                                where, key, ops->name);
+                                where, tm_text_escape(key, q, sizeof q), ops->name);
         } else {
             return tm_error_set(err, TM_EINVAL, "%s: unknown section [%s]: valid sections are [road], [ground], [vehicle], [maneuver], [solver], [study]",
-                                where, sec);
+                                where, tm_text_escape(sec, q, sizeof q));
         }
         if (!ok)
-            return tm_error_set(err, TM_EINVAL, "%s: unknown key '%s' in [%s]: known keys are %s", where, key, sec, list);
+            return tm_error_set(err, TM_EINVAL, "%s: unknown key '%s' in [%s]: known keys are %s", where,
+                                tm_text_escape(key, q, sizeof q), sec, list);
     }
     return TM_OK;
 }
@@ -320,7 +321,9 @@ static void parse_maneuver(parse_ctx *pc, tm_trial_setup *s)
     if (!s->man) {
         char list[256];
         tm_maneuver_names_for(NULL, list, sizeof list);
-        pc->st = tm_error_set(pc->err, TM_EINVAL, "%s: [maneuver] type = '%s' is not valid: use one of %s", where, type, list);
+        char q[300];
+        pc->st = tm_error_set(pc->err, TM_EINVAL, "%s: [maneuver] type = '%s' is not valid: use one of %s", where,
+                              vi_as_written(pc->cfg, "maneuver", "type", q, sizeof q), list);
         return;
     }
     if (s->man->params_size > sizeof s->man_params || s->man->n_columns > TM_MAN_COLUMNS_MAX) {
@@ -406,9 +409,10 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
     s->ops = tm_vehicle_find(mname ? mname : "tractor");
     if (!s->ops) {
         const char *where = NULL;
+        char q[300];
         tm_config_get(cfg, "vehicle", "model", &where);
         tm_error_set(err, TM_EINVAL, "%s: [vehicle] model = '%s' is not a known model: use one of %s", where,
-                     mname, tm_vehicle_names());
+                     vi_as_written(cfg, "vehicle", "model", q, sizeof q), tm_vehicle_names());
         tm_trial_setup_free(s);
         return TM_EINVAL;
     }
@@ -445,8 +449,10 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
     if (pc.st == TM_OK) {
         const char *where = NULL;
         const char *cls = tm_config_get(cfg, "road", "class", &where);
+        char q[300];
         if (cls && (strlen(cls) != 1 || tm_iso8608_class(cls[0], &s->road.gd0, NULL, NULL) != TM_OK))
-            pc.st = tm_error_set(err, TM_EINVAL, "%s: [road] class = '%s' is not an ISO 8608 class: use one of A B C D E F G H", where, cls);
+            pc.st = tm_error_set(err, TM_EINVAL, "%s: [road] class = '%s' is not an ISO 8608 class: use one of A B C D E F G H", where,
+                                 vi_as_written(cfg, "road", "class", q, sizeof q));
         if (!cls)
             tm_iso8608_class('B', &s->road.gd0, NULL, NULL);
         if (cls && tm_config_get(cfg, "road", "gd0", NULL) && pc.st == TM_OK)
@@ -458,10 +464,20 @@ tm_status tm_trial_setup_create(const tm_config *cfg, tm_trial_setup **out, tm_e
         const char *where = NULL;
         const char *band = tm_config_get(cfg, "road", "band", &where);
         if (band) {
-            double a, b;
-            char tail;
-            if (sscanf(band, "%lf:%lf%c", &a, &b, &tail) != 2 || !(a > 0) || !(b > a))
-                pc.st = tm_error_set(err, TM_EINVAL, "%s: [road] band = '%s' is not N1:N2 with 0 < N1 < N2 (cycles/m)", where, band);
+            /* two decimal numbers (tm_parse_number) around one ':' */
+            double a = 0.0, b = 0.0;
+            char left[128], q[300];
+            const char *colon = strchr(band, ':');
+            size_t ll = colon ? (size_t)(colon - band) : 0;
+            int ok = colon && ll < sizeof left;
+            if (ok) {
+                memcpy(left, band, ll);
+                left[ll] = '\0';
+                ok = tm_parse_number(left, &a) == TM_OK && tm_parse_number(colon + 1, &b) == TM_OK;
+            }
+            if (!ok || !(a > 0) || !(b > a))
+                pc.st = tm_error_set(err, TM_EINVAL, "%s: [road] band = '%s' is not N1:N2 with 0 < N1 < N2 (cycles/m)", where,
+                                     vi_as_written(cfg, "road", "band", q, sizeof q));
             else {
                 s->road.n1 = a;
                 s->road.n2 = b;

@@ -67,10 +67,16 @@ void vi_command_ramp(const tm_drive_request *req, tm_command *cmd);
 
 /* ---------------------------------------------------------------- parameter tables */
 
-/** Parse the numeric value of sec.key (missing: *given = 0, *out untouched); TM_EINVAL
- *  naming file:line when it is not a number. */
-tm_status vi_number(const tm_config *cfg, const char *sec, const char *key, const char *unit, double lo,
-                    double hi, int *given, double *out, tm_error *err);
+/** Parse the numeric value of sec.(d->key) (missing: *given = 0, *out untouched); TM_EINVAL
+ *  naming file:line and d's valid range when it is not a decimal number (tm_parse_number). */
+tm_status vi_number(const tm_config *cfg, const char *sec, const tm_param_def *d, int *given, double *out,
+                    tm_error *err);
+/** d's valid range as text: "(0, 60] m/s" (open when TM_PARAM_LO_OPEN), "[-5, 5] m". */
+const char *vi_range_text(const tm_param_def *d, char *buf, size_t len);
+/** The value of sec.key as the user wrote it, escaped for a message (control bytes as \xNN):
+ *  the effective value, or the distribution it replaces when a study set its mean in its
+ *  place (an earlier entry of the same key and origin holding "name(...)"); "" if absent. */
+const char *vi_as_written(const tm_config *cfg, const char *sec, const char *key, char *buf, size_t len);
 /** Read every key of defs[0..n-1] given in [sec] into params (range-checked by
  *  tm_param_check; keys not given keep the defaults already in params). */
 tm_status vi_params_parse(const tm_config *cfg, const char *sec, const tm_param_def *defs, size_t n,
