@@ -8,25 +8,34 @@
  *     standard TNO sections (tir_sections below), anything else is an error;
  *   - `KEY = value`: KEY an identifier (case-insensitive), value a number (strtod, whole
  *     token, finite) or a string in '...' or "..."; a trailing comment may follow;
- *   - a key twice in one section is an error; keys this model does not use are ignored;
+ *   - a key twice in one section is an error, found in O(log n) per key with POSIX tsearch
+ *     (glibc: a red-black tree) over "KEY.SECTION"; keys this model does not use are ignored.
+ *     (Not hsearch_r: glibc's hash of a string depends on its first 8 characters only, so
+ *     keys with a common prefix collide and the table turns quadratic: 200 000 such keys
+ *     took 6 min 53 s, worse than the old linear scan);
  *   - [SHAPE] holds a table without `=` and is skipped; [UNITS] must name SI units.
  * Every coefficient of pure lateral force and aligning torque has an entry in tir_keys;
  * missing ones take the MF 5.2 default (scaling 1, others 0), except the essential keys,
  * whose absence is an error naming the file, the section's line and what is expected.
- * Assumptions: the whole file fits in memory (limited to 16 MiB); lines of any length.
+ * Numbers are decimal (tm_parse_number: no hexadecimal, inf or nan). A UTF-8 byte-order
+ * mark at the start is skipped. Messages quote input with control bytes escaped (\xNN).
+ * Assumptions: the whole file fits in memory: a regular file of at most TIR_MAX_BYTES
+ * (2 MiB, some 50 times a full MF 6.x property file); lines of any length.
  */
 #include "terramc/tyre.h"
 
 #include <ctype.h>
 #include <errno.h>
 #include <math.h>
+#include <search.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 
-#define TIR_MAX_BYTES (16u << 20)
+#define TIR_MAX_BYTES (2u << 20)
 
 /* ---------------------------------------------------------------- tables */
 
@@ -186,21 +195,27 @@ int tm_tir_line_of(const tm_tir *tir, const char *key)
 
 /* ---------------------------------------------------------------- parser */
 
-typedef struct seen_key {
-    char section[40];
-    char key[64];
-    int line;
-} seen_key;
-
 typedef struct parser {
-    const char *name;
+    const char *name;   /* escaped, for messages */
     tm_tir *t;
     tm_error *err;
     char section[40];   /* current section, upper case ("" before the first) */
     int section_line[sizeof tir_sections / sizeof tir_sections[0]];
-    seen_key *seen;
-    size_t n_seen, cap_seen;
+    void *seen;         /* tsearch tree of seen_key, by name */
+    struct seen_key **keys; /* every node's item, to free after the tree */
+    size_t n_keys, cap_keys;
 } parser;
+
+/* A key given in the file: "KEY.SECTION" and its first line. */
+typedef struct seen_key {
+    int line;
+    char name[];
+} seen_key;
+
+static int cmp_seen(const void *a, const void *b)
+{
+    return strcmp(((const seen_key *)a)->name, ((const seen_key *)b)->name);
+}
 
 static void upcase(char *s)
 {
@@ -247,8 +262,9 @@ static int section_index(const char *name)
 
 static tm_status perr(parser *ps, int line, const char *fmt, const char *a, const char *b)
 {
-    char msg[400];
-    snprintf(msg, sizeof msg, fmt, a ? a : "", b ? b : "");
+    char msg[400], qa[200], qb[200];
+    snprintf(msg, sizeof msg, fmt, tm_text_escape(a ? a : "", qa, sizeof qa),
+             tm_text_escape(b ? b : "", qb, sizeof qb));
     return tm_error_set(ps->err, TM_EFORMAT, "%s:%d: %s", ps->name, line, msg);
 }
 
@@ -263,10 +279,11 @@ static tm_status do_units(parser *ps, int line, const char *key, const char *val
         for (int j = 0; j < 4 && tir_units[i].ok[j]; j++)
             if (strcmp(v, tir_units[i].ok[j]) == 0)
                 return TM_OK;
+        char q[200];
         return tm_error_set(ps->err, TM_EFORMAT,
                             "%s:%d: [UNITS] %s = '%s' is not supported: terramc reads SI "
                             "files only (expected '%s')",
-                            ps->name, line, key, val, tir_units[i].ok[0]);
+                            ps->name, line, key, tm_text_escape(val, q, sizeof q), tir_units[i].ok[0]);
     }
     return TM_OK;
 }
@@ -343,24 +360,34 @@ static tm_status do_line(parser *ps, char *raw, int line)
     }
 
     /* duplicates */
-    for (size_t i = 0; i < ps->n_seen; i++)
-        if (strcmp(ps->seen[i].key, key) == 0 && strcmp(ps->seen[i].section, ps->section) == 0) {
-            char first[32];
-            snprintf(first, sizeof first, "%d", ps->seen[i].line);
-            return perr(ps, line, "duplicate key %s (first given on line %s)", key, first);
-        }
-    if (ps->n_seen == ps->cap_seen) {
-        size_t cap = ps->cap_seen ? 2 * ps->cap_seen : 64;
-        seen_key *n = realloc(ps->seen, cap * sizeof *n);
-        if (!n)
+    size_t ls = strlen(ps->section), lk = strlen(key);
+    if (ps->n_keys == ps->cap_keys) {
+        size_t cap = ps->cap_keys ? 2 * ps->cap_keys : 64;
+        seen_key **nk = realloc(ps->keys, cap * sizeof *nk);
+        if (!nk)
             return tm_error_set(ps->err, TM_ENOMEM, "%s: out of memory", ps->name);
-        ps->seen = n;
-        ps->cap_seen = cap;
+        ps->keys = nk;
+        ps->cap_keys = cap;
     }
-    seen_key *sk = &ps->seen[ps->n_seen++];
-    strcpy(sk->section, ps->section);
-    strcpy(sk->key, key);
+    seen_key *sk = malloc(sizeof *sk + lk + ls + 2);
+    if (!sk)
+        return tm_error_set(ps->err, TM_ENOMEM, "%s: out of memory", ps->name);
     sk->line = line;
+    memcpy(sk->name, key, lk);
+    sk->name[lk] = '.';
+    memcpy(sk->name + lk + 1, ps->section, ls + 1);
+    seen_key **node = tsearch(sk, &ps->seen, cmp_seen);
+    if (!node) {
+        free(sk);
+        return tm_error_set(ps->err, TM_ENOMEM, "%s: out of memory", ps->name);
+    }
+    if (*node != sk) {
+        free(sk);
+        char first[32];
+        snprintf(first, sizeof first, "%d", (*node)->line);
+        return perr(ps, line, "duplicate key %s (first given on line %s)", key, first);
+    }
+    ps->keys[ps->n_keys++] = sk;
 
     if (strcmp(ps->section, "UNITS") == 0)
         return do_units(ps, line, key, val);
@@ -384,11 +411,10 @@ static tm_status do_line(parser *ps, char *raw, int line)
             if (quoted)
                 return perr(ps, line, "value of %s is a string, expected a number: %s", key,
                             k->expect);
-            errno = 0;
-            char *end = NULL;
-            double d = strtod(val, &end);
-            if (end == val || *end != '\0' || !isfinite(d) || errno == ERANGE)
-                return perr(ps, line, "bad number '%s' for %s", val, key);
+            double d = 0.0;
+            if (tm_parse_number(val, &d) != TM_OK)
+                return perr(ps, line, "bad number '%s' for %s (expected a finite decimal number)",
+                            val, key);
             if (k->kind == K_INT) {
                 if (d != floor(d) || fabs(d) > 1e9)
                     return perr(ps, line, "value of %s is '%s', expected an integer", key, val);
@@ -457,16 +483,20 @@ tm_status tm_tir_parse_string(const char *text, const char *name, tm_tir **tir,
         *tir = NULL;
     if (!text || !tir)
         return tm_error_set(err, TM_EINVAL, "tm_tir_parse_string: NULL argument");
+    if (!strncmp(text, "\xEF\xBB\xBF", 3))
+        text += 3; /* a UTF-8 byte-order mark */
+    char qname[600];
+    tm_text_escape(name ? name : "<string>", qname, sizeof qname);
     parser ps;
     memset(&ps, 0, sizeof ps);
-    ps.name = name ? name : "<string>";
+    ps.name = qname;
     ps.err = err;
-    ps.t = tir_new(ps.name);
+    ps.t = tir_new(name ? name : "<string>");
     char *buf = dup_str(text);
     if (!ps.t || !buf) {
         tm_tir_free(ps.t);
         free(buf);
-        return tm_error_set(err, TM_ENOMEM, "%s: out of memory", ps.name);
+        return tm_error_set(err, TM_ENOMEM, "%s: out of memory", qname);
     }
     tm_status st = TM_OK;
     int line = 0;
@@ -482,7 +512,11 @@ tm_status tm_tir_parse_string(const char *text, const char *name, tm_tir **tir,
     if (st == TM_OK)
         st = check_complete(&ps, line > 0 ? line : 1);
     free(buf);
-    free(ps.seen);
+    for (size_t i = 0; i < ps.n_keys; i++) {
+        tdelete(ps.keys[i], &ps.seen, cmp_seen);
+        free(ps.keys[i]);
+    }
+    free(ps.keys);
     if (st != TM_OK) {
         tm_tir_free(ps.t);
         return st;
@@ -498,51 +532,20 @@ tm_status tm_tir_read(const char *path, tm_tir **tir, tm_error *err)
         *tir = NULL;
     if (!path || !tir)
         return tm_error_set(err, TM_EINVAL, "tm_tir_read: NULL argument");
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return tm_error_set(err, TM_EIO, "%s: cannot open: %s", path, strerror(errno));
-    size_t cap = 8192, n = 0;
-    char *buf = malloc(cap);
-    tm_status st = TM_OK;
-    while (buf) {
-        if (n + 4096 + 1 > cap) {
-            if (cap >= TIR_MAX_BYTES) {
-                st = tm_error_set(err, TM_ELIMIT, "%s: larger than %u bytes", path,
-                                  TIR_MAX_BYTES);
-                break;
-            }
-            char *nb = realloc(buf, cap * 2);
-            if (!nb) {
-                free(buf);
-                buf = NULL;
-                break;
-            }
-            buf = nb;
-            cap *= 2;
-        }
-        size_t got = fread(buf + n, 1, 4096, f);
-        n += got;
-        if (got < 4096) {
-            if (ferror(f))
-                st = tm_error_set(err, TM_EIO, "%s: read error", path);
-            break;
-        }
-    }
-    fclose(f);
-    if (!buf)
-        return tm_error_set(err, TM_ENOMEM, "%s: out of memory", path);
-    if (st != TM_OK) {
-        free(buf);
+    char *buf = NULL;
+    size_t n = 0;
+    tm_status st = tm_read_input_file(path, TIR_MAX_BYTES, &buf, &n, err);
+    if (st != TM_OK)
         return st;
-    }
-    buf[n] = '\0';
     if (memchr(buf, '\0', n)) {
         size_t at = (size_t)((char *)memchr(buf, '\0', n) - buf);
         int line = 1;
         for (size_t i = 0; i < at; i++)
             line += buf[i] == '\n';
         free(buf);
-        return tm_error_set(err, TM_EFORMAT, "%s:%d: NUL byte: not a text file", path, line);
+        char q[600];
+        return tm_error_set(err, TM_EFORMAT, "%s:%d: NUL byte: not a text file",
+                            tm_text_escape(path, q, sizeof q), line);
     }
     st = tm_tir_parse_string(buf, path, tir, err);
     free(buf);
