@@ -13,12 +13,13 @@
 
 void cli_error(const char *cmd, const char *fmt, ...)
 {
+    /* one line; control bytes of quoted input (a file's or an argument's) as \xNN */
+    char msg[4096], esc[4 * sizeof msg];
     va_list ap;
-    fprintf(stderr, "terramc %s: ", cmd);
     va_start(ap, fmt);
-    vfprintf(stderr, fmt, ap);
+    vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    fputc('\n', stderr);
+    fprintf(stderr, "terramc %s: %s\n", cmd, tm_text_escape(msg, esc, sizeof esc));
 }
 
 int cli_double(const char *cmd, const char *opt, const char *s, double *out)
@@ -106,6 +107,29 @@ int cli_unknown_option(const char *cmd, const char *arg)
     return TM_EXIT_USAGE;
 }
 
+/* The sections trial and run need (docs/vehicles.md §8): [vehicle] model, given in the INI, its
+ * vehicle file or a --set, and [maneuver] type. The other sections have documented defaults. */
+static int check_required(const char *cmd, const char *path, const tm_config *cfg)
+{
+    char q[600];
+    tm_text_escape(path, q, sizeof q);
+    if (!tm_config_get(cfg, "vehicle", "model", NULL)) {
+        cli_error(cmd, "%s %s: terramc %s needs [vehicle] with model = one of %s (in the INI, in its "
+                  "vehicle file = ... or by --set) and [maneuver] with type = ...", q,
+                  tm_config_count(cfg) ? "gives no [vehicle] model" : "holds no settings", cmd,
+                  tm_vehicle_names());
+        return -1;
+    }
+    if (!tm_config_get(cfg, "maneuver", "type", NULL)) {
+        char list[256];
+        tm_maneuver_names_for(NULL, list, sizeof list);
+        cli_error(cmd, "%s gives no [maneuver] type: terramc %s needs [maneuver] with type = one of %s", q,
+                  cmd, list);
+        return -1;
+    }
+    return 0;
+}
+
 tm_config *cli_load_config(const char *cmd, const char *path, const char *const *sets, size_t nsets)
 {
     tm_error err;
@@ -120,5 +144,9 @@ tm_config *cli_load_config(const char *cmd, const char *path, const char *const 
             tm_config_free(cfg);
             return NULL;
         }
+    if (check_required(cmd, path, cfg) != 0) {
+        tm_config_free(cfg);
+        return NULL;
+    }
     return cfg;
 }
