@@ -14,12 +14,16 @@
  *  - the example examples/tyres/agri_front.tir reads and gives its documented Ky;
  *  - the reader: comments, quotes, case, defaults; every malformed input rejected with
  *    TM_EFORMAT and the line number (missing essential keys, bad numbers, garbage, unknown
- *    sections, duplicates, non-SI units, ...); a mutation fuzz never crashes.
+ *    sections, duplicates, non-SI units, hexadecimal numbers, ...) with control bytes quoted
+ *    as \\xNN; a BOM skipped; 200 000 keys read fast; non-regular and over-size files refused;
+ *    a mutation fuzz never crashes.
  */
 #include "testutil.h"
 
 #include "terramc/core.h"
 #include "terramc/tyre.h"
+
+#include <time.h>
 
 static const char *EXAMPLE = "examples/tyres/agri_front.tir";
 
@@ -459,6 +463,15 @@ static void test_malformed(void **state)
         {11, "PKY2 = 0", "bad.tir:11:", "PKY2 must be non-zero"},
         {8, "PCY1 = -1", "bad.tir:8:", "PCY1 must be > 0"},
         {5, "[DIMENSION]", "bad.tir:5:", "appears twice"},
+        /* decimal numbers only (issue #16 case 11) */
+        {8, "PCY1 = 0x1.4p0", "bad.tir:8:", "bad number '0x1.4p0' for PCY1"},
+        {2, "FITTYP = 0x6", "bad.tir:2:", "bad number '0x6'"},
+        {8, "PCY1 = -inf", "bad.tir:8:", "bad number"},
+        {8, "PCY1 = 1e-400", "bad.tir:8:", "bad number"},
+        /* input quoted with its control bytes escaped (issue #16 case 17) */
+        {8, "PCY1 = 1.3\x1b[2J", "bad.tir:8:", "'1.3\\x1b[2J'"},
+        {7, "[LATERAL\x07" "COEFFICIENTS]", "bad.tir:7:", "unknown section [LATERAL\\x07COEFFICIENTS]"},
+        {8, "garbage\x01here", "bad.tir:8:", "found 'garbage\\x01here'"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         char *txt = mini_edit(bad[i].line, bad[i].repl);
@@ -478,6 +491,59 @@ static void test_malformed(void **state)
     free(txt);
     /* an empty file lacks everything */
     expect_bad("", "UNLOADED_RADIUS", "bad.tir:1:", "[DIMENSION]");
+}
+
+/* A UTF-8 byte-order mark is skipped, as the INI and CSV readers do (issue #16 case 17). */
+static void test_bom(void **state)
+{
+    (void)state;
+    size_t n = strlen(MINI) + 4;
+    char *txt = malloc(n);
+    snprintf(txt, n, "\xEF\xBB\xBF%s", MINI);
+    tm_tir *t = NULL;
+    tm_error err;
+    if (tm_tir_parse_string(txt, "bom.tir", &t, &err) != TM_OK)
+        fail_msg("%s", err.message);
+    assert_double_equal(tm_tir_params(t)->pcy1, 1.3, 0);
+    assert_int_equal(tm_tir_line_of(t, "PCY1"), 8);
+    tm_tir_free(t);
+    /* only at the start */
+    snprintf(txt, n, "%s", MINI);
+    char *edited = mini_edit(9, "\xEF\xBB\xBFPDY1 = 1.0");
+    expect_bad(edited, "bad.tir:9:", "malformed key", NULL);
+    free(edited);
+    free(txt);
+}
+
+/* Many keys: the duplicate check is O(log n) per key (issue #16 case 2: 200 000 keys took
+ * 59 s), also when every key shares a long prefix (a weak string hash's worst case). */
+static void test_many_keys(void **state)
+{
+    (void)state;
+    const char *fmts[] = {"K%06d = 1\n", "A_VERY_LONG_COMMON_KEY_PREFIX_%06d = 1\n"};
+    for (int f = 0; f < 2; f++) {
+        const size_t n = 200000, cap = strlen(MINI) + n * 48 + 128;
+        char *txt = malloc(cap), *p = txt;
+        p += sprintf(p, "%s[TURNSLIP_COEFFICIENTS]\n", MINI);
+        for (size_t i = 0; i < n; i++)
+            p += sprintf(p, fmts[f], (int)i);
+        tm_tir *t = NULL;
+        tm_error err;
+        struct timespec t0, t1;
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        tm_status st = tm_tir_parse_string(txt, "many.tir", &t, &err);
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        double s = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
+        print_message("%zu keys%s: %.3f s\n", n, f ? " with a 30-character common prefix" : "", s);
+        if (st != TM_OK)
+            fail_msg("%s", err.message);
+        tm_tir_free(t);
+        /* the same with a repeat at the end: named with its first line */
+        p += sprintf(p, fmts[f], 5);
+        expect_bad(txt, "bad.tir:200017:", "duplicate key", "first given on line 22");
+        assert_true(s < 10.0); /* 59 s before; generous for ASan on a loaded machine */
+        free(txt);
+    }
 }
 
 static void test_read_errors(void **state)
@@ -516,6 +582,31 @@ static void test_read_errors(void **state)
     fclose(f);
     assert_int_equal(tm_tir_read(path, &t, &err), TM_EFORMAT);
     assert_non_null(strstr(err.message, "NUL"));
+    remove(path);
+    /* not a regular file: refused without reading (issue #16 case 3) */
+    assert_int_equal(tm_tir_read("/dev/zero", &t, &err), TM_EFORMAT);
+    assert_null(t);
+    assert_non_null(strstr(err.message, "'/dev/zero' is a character device, not a regular file"));
+    assert_int_equal(tm_tir_read(dir, &t, &err), TM_EFORMAT);
+    assert_non_null(strstr(err.message, "is a directory"));
+    /* the size limit, 2 MiB: at the limit read (comments), one byte more refused */
+    const size_t lim = 2u << 20;
+    char *big = malloc(lim);
+    size_t m = strlen(MINI);
+    memcpy(big, MINI, m);
+    memset(big + m, '$', lim - m);
+    big[lim - 1] = '\n';
+    f = fopen(path, "wb");
+    assert_int_equal(fwrite(big, 1, lim, f), lim);
+    fclose(f);
+    assert_int_equal(tm_tir_read(path, &t, &err), TM_OK);
+    tm_tir_free(t);
+    f = fopen(path, "ab");
+    fputc('\n', f);
+    fclose(f);
+    assert_int_equal(tm_tir_read(path, &t, &err), TM_ELIMIT);
+    assert_non_null(strstr(err.message, "more than the limit of 2097152 bytes"));
+    free(big);
     remove(path);
     rmdir(dir);
 }
@@ -577,6 +668,7 @@ int main(void)
         cmocka_unit_test(test_bad_arguments),    cmocka_unit_test(test_example_reads),
         cmocka_unit_test(test_parse_minimal),    cmocka_unit_test(test_missing_essential),
         cmocka_unit_test(test_malformed),        cmocka_unit_test(test_read_errors),
+        cmocka_unit_test(test_bom),              cmocka_unit_test(test_many_keys),
         cmocka_unit_test(test_fuzz),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -1,7 +1,8 @@
 /*
  * test_vehicle.c — the tractor on CVODE (issue #3 acceptance): kinematic radii, dynamic
  * radii in the no-slip limit, mirror symmetry, straight-line drift, Bekker static sinkage,
- * tolerance convergence, seeded roads, soft soil, metrics helpers, bad input.
+ * tolerance convergence, seeded roads, soft soil, metrics helpers; the INI reader and the number
+ * syntax of every input value (the CLI's bad INI files: tests/badinput/ini.cases).
  */
 #include "testutil.h"
 
@@ -291,61 +292,205 @@ static void test_metric_helpers(void **state)
     free(ys);
 }
 
-/* ------------------------------------------------------------------ bad input (CLI) */
+/* ------------------------------------------------------------------ the INI reader and numbers
+ * (the CLI's bad-input cases are in tests/badinput/ini.cases) */
 
-static void bad_ini(const char *body, const char *set, const char *needle)
+/* Write text (len bytes) to dir/name and load it; the status, the config in *out. */
+static tm_status load_text(const char *dir, const char *name, const char *text, size_t len, tm_config **out,
+                           tm_error *e)
 {
-    char dir[256], ini[512], cmd[2048];
+    char p[512];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    FILE *f = fopen(p, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(text, 1, len, f), len);
+    assert_int_equal(fclose(f), 0);
+    return tm_config_load(p, out, e);
+}
+
+static void expect_load_error(const char *dir, const char *text, const char *n1, const char *n2)
+{
+    tm_config *c = NULL;
+    tm_error e;
+    tm_error_clear(&e);
+    tm_status st = load_text(dir, "bad.ini", text, strlen(text), &c, &e);
+    if (st == TM_OK || c)
+        fail_msg("'%s' was accepted", text);
+    if ((n1 && !strstr(e.message, n1)) || (n2 && !strstr(e.message, n2)))
+        fail_msg("'%s': message '%s' lacks '%s' / '%s'", text, e.message, n1, n2 ? n2 : "");
+}
+
+/* tm_parse_number: decimal and finite only (issue #16 case 11). */
+static void test_number_syntax(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *text;
+        double v;
+    } ok[] = {{"1.5", 1.5},   {"-2", -2.0},  {"+3", 3.0},      {".5", 0.5},   {"5.", 5.0},
+              {"1e3", 1e3},   {"1E-3", 1e-3}, {"-1.25e+2", -125}, {" 7 ", 7.0}, {"\t0\t", 0.0},
+              {"0.1", 0.1},   {"007", 7.0},  {"1.7976931348623157e308", 1.7976931348623157e308}};
+    for (size_t i = 0; i < sizeof ok / sizeof ok[0]; i++) {
+        double v = -99;
+        if (tm_parse_number(ok[i].text, &v) != TM_OK)
+            fail_msg("'%s' refused", ok[i].text);
+        assert_true(v == ok[i].v);
+    }
+    static const char *const bad[] = {"", " ", ".", "-", "+.", "e3", "1e", "1e+", "0x10", "0X1p3", "0x1.8p0",
+                                      "inf", "-inf", "Infinity", "nan", "NAN(1)", "1e999", "-1e999", "1e-400",
+                                      "1.5m", "1,5", "1 2", "--1", "1..2", "1.5.2", "１", NULL};
+    for (size_t i = 0; bad[i]; i++) {
+        double v = -99;
+        if (tm_parse_number(bad[i], &v) == TM_OK)
+            fail_msg("'%s' accepted as %g", bad[i], v);
+        assert_true(v == -99);
+    }
+    assert_int_equal(tm_parse_number(NULL, NULL), TM_EINVAL);
+    char buf[64];
+    assert_string_equal(tm_text_escape("a\x1b[2Jb\tc\x7f", buf, sizeof buf), "a\\x1b[2Jb\\x09c\\x7f");
+    assert_string_equal(tm_text_escape("caf\xc3\xa9", buf, sizeof buf), "caf\xc3\xa9"); /* UTF-8 kept */
+    assert_string_equal(tm_text_escape("\x01\x02", buf, 6), "\\x01"); /* cut, never half an escape */
+    assert_string_equal(tm_text_escape(NULL, buf, sizeof buf), "");
+}
+
+/* What tm_config_load accepts and refuses (issue #16 cases 3, 6, 7, 10, 17). */
+static void test_ini_reader(void **state)
+{
+    (void)state;
+    char dir[256];
     tu_tmpdir(dir, sizeof dir);
-    snprintf(ini, sizeof ini, "%s/t.ini", dir);
-    FILE *f = fopen(ini, "w");
-    fputs(body, f);
-    fclose(f);
-    snprintf(cmd, sizeof cmd, "%s/terramc trial '%s' %s --out '%s/out' >'%s/o.txt' 2>'%s/e.txt'",
-             tu_build(), ini, set ? set : "", dir, dir, dir);
-    int rc = tu_system("%s", cmd);
-    char ep[512];
-    snprintf(ep, sizeof ep, "%s/e.txt", dir);
-    char *err = tu_slurp(ep);
-    if (rc != 2 || !strstr(err, needle))
-        fail_msg("'%s': exit %d, stderr '%s' (expected 2 and '%s')", body, rc, err, needle);
-    char op[512];
-    snprintf(op, sizeof op, "%s/out", dir);
-    assert_false(tu_exists(op)); /* no partial output */
-    free(err);
+    tm_config *c = NULL;
+    tm_error e;
+    const char *v, *where;
+
+    /* indented keys are keys (inih would read them as the continuation of the previous
+     * value); a BOM, CRLF line ends, inline comments and blank lines are fine */
+    const char ok[] = "\xEF\xBB\xBF; comment\r\n[road]\r\n  class = C\r\n  length = 30 ; m\r\n\n\t[study]\n"
+                      "criterion = a <= 1\ncriterion = b >= 2\n";
+    assert_int_equal(load_text(dir, "ok.ini", ok, sizeof ok - 1, &c, &e), TM_OK);
+    assert_string_equal(tm_config_get(c, "road", "class", &where), "C");
+    assert_non_null(strstr(where, "ok.ini:3"));
+    assert_string_equal(tm_config_get(c, "road", "length", &where), "30");
+    assert_non_null(strstr(where, "ok.ini:4"));
+    /* [study] criterion may repeat: both entries kept, in order */
+    assert_int_equal(tm_config_count(c), 4);
+    tm_config_entry(c, 2, NULL, NULL, &v, NULL);
+    assert_string_equal(v, "a <= 1");
+    tm_config_entry(c, 3, NULL, NULL, &v, NULL);
+    assert_string_equal(v, "b >= 2");
+    tm_config_free(c);
+
+    /* the line limit: 198 characters pass, 199 do not (Debian's inih: INI_MAX_LINE 200);
+     * a comment line of any length is a comment */
+    char line[1024];
+    snprintf(line, sizeof line, "[road]\nclass = %0*d\n", 198 - 8, 0);
+    assert_int_equal(load_text(dir, "l.ini", line, strlen(line), &c, &e), TM_OK);
+    assert_int_equal(strlen(tm_config_get(c, "road", "class", NULL)), 190);
+    tm_config_free(c);
+    snprintf(line, sizeof line, "[road]\nclass = %0*d\n", 199 - 8, 0);
+    expect_load_error(dir, line, "bad.ini:2: the line is 199 characters long", "limit of 198");
+    snprintf(line, sizeof line, "[road]\n   ; %0*d length = 2\nclass = B\n", 700, 0);
+    assert_int_equal(load_text(dir, "l.ini", line, strlen(line), &c, &e), TM_OK);
+    assert_int_equal(tm_config_count(c), 1);
+    tm_config_free(c);
+
+    /* repeats, naming both lines */
+    expect_load_error(dir, "[road]\nclass = B\nlength = 3\nclass = C\n", "bad.ini:4: [road] class is given twice",
+                      "lines 2 and 4");
+    expect_load_error(dir, "[road]\nclass = B\n[ground]\nmodel = rigid\n[road]\nlength = 3\n",
+                      "bad.ini:5: section [road] appears twice", "lines 1 and 5");
+    expect_load_error(dir, "[study]\ntrials = 4\ntrials = 5\n", "[study] trials is given twice", NULL);
+    /* the same key in two sections is two keys */
+    assert_int_equal(load_text(dir, "two.ini", "[road]\nseed = 1\n[study]\nseed = 2\n", 32, &c, &e), TM_OK);
+    tm_config_free(c);
+
+    /* control bytes, escaped in the message */
+    expect_load_error(dir, "[road]\nclass = B\x01\n", "bad.ini:2: control byte \\x01 in column 10", NULL);
+    expect_load_error(dir, "[road]\nclass = B\rC\n", "control byte \\x0d", NULL);
+    expect_load_error(dir, "[road\n", "bad.ini:1: not an INI line", NULL);
+
+    /* not a regular file, too large */
+    assert_int_equal(tm_config_load("/dev/zero", &c, &e), TM_EFORMAT);
+    assert_non_null(strstr(e.message, "'/dev/zero' is a character device, not a regular file"));
+    assert_int_equal(tm_config_load(dir, &c, &e), TM_EFORMAT);
+    assert_non_null(strstr(e.message, "is a directory"));
+    assert_int_equal(tm_config_load("/nonexistent/x.ini", &c, &e), TM_EIO);
+    assert_null(c);
+    char *big = malloc(TM_CONFIG_MAX_BYTES + 2);
+    memset(big, ';', TM_CONFIG_MAX_BYTES + 1);
+    big[TM_CONFIG_MAX_BYTES] = '\n';
+    assert_int_equal(load_text(dir, "big.ini", big, TM_CONFIG_MAX_BYTES + 1, &c, &e), TM_ELIMIT);
+    assert_non_null(strstr(e.message, "more than the limit of 65536 bytes"));
+    assert_int_equal(load_text(dir, "big.ini", big, TM_CONFIG_MAX_BYTES, &c, &e), TM_OK); /* at the limit */
+    tm_config_free(c);
+    free(big);
+
+    /* the vehicle file: its entries first, the main file overrides them (not a repeat) */
+    char main_ini[512];
+    snprintf(main_ini, sizeof main_ini, "[vehicle]\nfile = v.ini\nh_cg = 0.8\n");
+    const char veh[] = "[vehicle]\nmodel = tractor\nh_cg = 0.7\n";
+    assert_int_equal(load_text(dir, "v.ini", veh, sizeof veh - 1, &c, &e), TM_OK);
+    tm_config_free(c);
+    assert_int_equal(load_text(dir, "m.ini", main_ini, strlen(main_ini), &c, &e), TM_OK);
+    assert_string_equal(tm_config_get(c, "vehicle", "h_cg", &where), "0.8");
+    assert_non_null(strstr(where, "m.ini:3"));
+    assert_string_equal(tm_config_get(c, "vehicle", "model", &where), "tractor");
+    assert_non_null(strstr(where, "v.ini:2"));
+    tm_config_entry(c, 0, NULL, NULL, &v, NULL);
+    assert_string_equal(v, "tractor");
+    /* the canonical text: effective values sorted by section and key */
+    char *canon = tm_config_canonical(c);
+    assert_string_equal(canon, "[vehicle]\nfile = v.ini\nh_cg = 0.8\nmodel = tractor\n");
+    free(canon);
+    /* --set refuses control bytes */
+    assert_int_equal(tm_config_set(c, "road.class=\x1b" "C", &e), TM_EINVAL);
+    assert_non_null(strstr(e.message, "'road.class=\\x1bC'"));
+    tm_config_free(c);
     tu_system("rm -rf '%s'", dir);
 }
 
-static void test_bad_input(void **state)
+/* Range text and quoting of values (issue #16 case 17) at the set-up. */
+static void test_value_messages(void **state)
 {
     (void)state;
-    char base[4096];
-    snprintf(base, sizeof base,
-             "[road]\nclass = B\nlength = 30\nwidth = 6\n[vehicle]\nfile = %s/examples/vehicles/tractor.ini\n"
-             "[maneuver]\ntype = straight\nspeed = 1.5\ndistance = 20\n", getenv("PWD") ? getenv("PWD") : ".");
-    char body[8192];
-    snprintf(body, sizeof body, "%s[bogus]\nx = 1\n", base);
-    bad_ini(body, NULL, "unknown section [bogus]");
-    snprintf(body, sizeof body, "%s[ground]\nmodel = rigid\nfriction = 3\n", base);
-    bad_ini(body, NULL, "unknown key 'friction' in [ground]");
-    bad_ini(base, "--set vehicle.m_rear=0", "m_rear = 0 kg is out of range");
-    bad_ini(base, "--set vehicle.max_inner_wheel_deg=75", "max_inner_wheel_deg = 75 deg is out of range");
-    bad_ini(base, "--set maneuver.speed=0", "speed = 0 m/s is out of range");
-    bad_ini(base, "--set maneuver.type=turn_front --set maneuver.turns=0", "turns = 0");
-    bad_ini(base, "--set maneuver.distance=200", "too short for the manoeuvre");
-    bad_ini(base, "--set maneuver.type=spin", "use one of straight, turn_front, turn_articulated");
-    bad_ini(base, "--set ground.model=mud", "use one of rigid, soft");
-    bad_ini("[road]\nclass = B\n[vehicle]\nfile = /nonexistent/tractor.ini\n", NULL, "/nonexistent/tractor.ini");
-    bad_ini("[road\nclass = B\n", NULL, ":1:");
-    snprintf(body, sizeof body, "%s", base);
-    bad_ini(body, "--set vehicle.wheels=6", "unknown key 'wheels' in [vehicle]");
-    /* the message names file and line */
-    snprintf(body, sizeof body, "%s[solver]\nrtol = -1\n", base);
-    bad_ini(body, NULL, "t.ini:12: [solver] rtol");
-    /* a missing INI */
-    char cmd[1024];
-    snprintf(cmd, sizeof cmd, "%s/terramc trial /nonexistent.ini >/dev/null 2>&1", tu_build());
-    assert_int_equal(tu_system("%s", cmd), 2);
+    static const struct {
+        const char *set, *needle;
+    } bad[] = {
+        {"maneuver.speed=0x10", "[maneuver] speed = '0x10' is not a decimal number (valid range (0, 60] m/s)"},
+        {"maneuver.speed=0", "speed = 0 m/s is out of range: valid range (0, 60] m/s"},
+        {"maneuver.speed=61", "speed = 61 m/s is out of range: valid range (0, 60] m/s"},
+        {"solver.rtol=1", "rtol = 1 - is out of range: valid range (0, 0.01] -"},
+        {"maneuver.lateral_offset=6", "valid range [-5, 5] m"},
+        {"road.band=0x1:2", "[road] band = '0x1:2' is not N1:N2"},
+        {"road.band=0.1:", "[road] band = '0.1:' is not N1:N2"},
+        {"road.seed=1e3x", "[road] seed = '1e3x' is not a decimal number"},
+        {"maneuver.direction=up", "direction = 'up' is not valid"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        tm_config *cfg = NULL;
+        tm_error e;
+        assert_int_equal(tm_config_load("examples/tractor_turn_front.ini", &cfg, &e), TM_OK);
+        assert_int_equal(tm_config_set(cfg, bad[i].set, &e), TM_OK);
+        tm_trial_setup *s = NULL;
+        assert_int_equal(tm_trial_setup_create(cfg, &s, &e), TM_EINVAL);
+        if (!strstr(e.message, bad[i].needle))
+            fail_msg("--set %s: '%s' lacks '%s'", bad[i].set, e.message, bad[i].needle);
+        tm_config_free(cfg);
+    }
+    /* a distribution's mean in place of a text value is quoted as the distribution */
+    tm_config *cfg = NULL;
+    tm_error e;
+    assert_int_equal(tm_config_load("examples/tractor_turn_front.ini", &cfg, &e), TM_OK);
+    const char *where = NULL;
+    tm_config_get(cfg, "maneuver", "direction", &where);
+    char wh[600];
+    snprintf(wh, sizeof wh, "%s", where);
+    assert_int_equal(tm_config_set_value(cfg, "maneuver", "direction", "normal(0, 1)", wh), TM_OK);
+    assert_int_equal(tm_config_set_value(cfg, "maneuver", "direction", "0", wh), TM_OK);
+    tm_trial_setup *s = NULL;
+    assert_int_equal(tm_trial_setup_create(cfg, &s, &e), TM_EINVAL);
+    assert_non_null(strstr(e.message, "direction = 'normal(0, 1)' is not valid"));
+    tm_config_free(cfg);
 }
 
 /* A solver failure is a status and a message with the time and the cause, no abort. */
@@ -438,7 +583,9 @@ int main(void)
         cmocka_unit_test(test_tolerance_convergence),
         cmocka_unit_test(test_seeds_and_reproducibility),
         cmocka_unit_test(test_metric_helpers),
-        cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_number_syntax),
+        cmocka_unit_test(test_ini_reader),
+        cmocka_unit_test(test_value_messages),
         cmocka_unit_test(test_solver_failure_reported),
         cmocka_unit_test(test_trial_cli_outputs),
         cmocka_unit_test(test_work_overrides),
