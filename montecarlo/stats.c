@@ -373,14 +373,14 @@ tm_status tm_criterion_parse(const char *text, const char *const *names, size_t 
         vend--;
     char num[64];
     size_t vlen = (size_t)(vend - v);
-    char *stop = NULL;
     double value = NAN;
+    int ok = 0;
     if (vlen > 0 && vlen < sizeof num) {
         memcpy(num, v, vlen);
         num[vlen] = '\0';
-        value = strtod(num, &stop);
+        ok = tm_parse_number(num, &value) == TM_OK; /* decimal, finite: no 0x6, inf, nan */
     }
-    if (vlen == 0 || vlen >= sizeof num || *stop != '\0' || stop == num || !isfinite(value))
+    if (!ok)
         return tm_error_set(err, TM_EINVAL, "criterion '%.200s': the threshold '%.*s' is not "
                             "a finite number", text, (int)(vlen > 64 ? 64 : vlen), v);
     size_t metric = nm;

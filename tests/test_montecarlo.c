@@ -531,7 +531,10 @@ static void test_criteria(void **state)
                {"m2 <= abc", "'abc'"},          {"m2 <= nan", "finite"},
                {"<= 3", "op one of"},           {"zz <= 1", "unknown metric 'zz'"},
                {"m2 <=", "not a finite"},       {"m2 3", "op one of"},
-               {"m2 <= 3 4", "'3 4'"}};
+               {"m2 <= 3 4", "'3 4'"},
+               /* decimal thresholds only (issue #16 case 11) */
+               {"m2 <= 0x6", "'0x6' is not a finite number"},
+               {"m2 <= inf", "'inf'"},          {"m2 > 1e999", "'1e999'"}};
     for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {
         tm_error_clear(&e);
         assert_int_equal(tm_criterion_parse(bad[i].text, names, 2, &c, &e), TM_EINVAL);
