@@ -6,7 +6,8 @@
 
 #include <stddef.h>
 
-/** Smallest size >= n of the form 2^a 3^b 5^c 7^d (sizes FFTW transforms fastest). */
+/** Smallest size >= n of the form 2^a 3^b 5^c 7^d (sizes FFTW transforms fastest); 0 when
+ *  no such size fits in a size_t. Polylogarithmic in n (microseconds even for n = 2^63). */
 size_t tm__fft_size(size_t n);
 
 /** FFTW's planner is not thread-safe (its execute functions are): every planner call

@@ -92,17 +92,33 @@ tm_status tm_field_plan_create(const tm_road_spec *spec, size_t nx, size_t ny, d
         return tm_error_set(err, TM_EINVAL,
                             "2-D fields are synthesised on the FFT grid only: jitter, log spacing "
                             "and method direct do not apply");
-    size_t Mx = tm__fft_size(nx), My = tm__fft_size(ny), half = My / 2 + 1;
+    /* Memory: spectrum amplitudes and the complex half-spectrum (Mx x (My/2 + 1)), the real
+     * FFT output (Mx x My) and the field itself. Mx >= nx and My >= ny, so nx and ny alone
+     * bound the need from below: refuse an absurd size before looking for its FFT sizes. */
+    double lim = (double)spec->mem_limit;
+    double floor_bytes = (double)nx * (double)(ny / 2 + 1) * (8.0 + 16.0)
+                       + (double)nx * (double)ny * 16.0;
+    if (floor_bytes > lim)
+        return tm_error_set(err, TM_ELIMIT,
+                            "a %zu x %zu field needs more than %.0f MiB, over the memory limit "
+                            "of %.0f MiB: reduce the size, coarsen dx/dy, or raise the memory "
+                            "limit", nx, ny, floor_bytes / 1048576.0, lim / 1048576.0);
+    size_t Mx = tm__fft_size(nx), My = tm__fft_size(ny);
+    if (Mx == 0 || My == 0)
+        return tm_error_set(err, TM_EINVAL, "a %zu x %zu field is too large for an FFT size "
+                            "in %zu bits", nx, ny, sizeof(size_t) * 8);
+    size_t half = My / 2 + 1;
     double bytes = (double)Mx * (double)half * (8.0 + 16.0) + (double)Mx * (double)My * 8.0
                  + (double)nx * (double)ny * 8.0;
-    if (bytes > (double)spec->mem_limit)
+    if (bytes > lim)
         return tm_error_set(err, TM_ELIMIT,
                             "a %zu x %zu field (FFT grid %zu x %zu) needs about %.0f MiB, over "
                             "the memory limit of %.0f MiB: reduce the size, coarsen dx/dy, or "
-                            "raise the limit (--max-memory MiB)",
-                            nx, ny, Mx, My, bytes / 1048576.0, (double)spec->mem_limit / 1048576.0);
+                            "raise the memory limit",
+                            nx, ny, Mx, My, bytes / 1048576.0, lim / 1048576.0);
     if (Mx > (size_t)1 << 30 || My > (size_t)1 << 30)
-        return tm_error_set(err, TM_ELIMIT, "field of %zu x %zu samples is too large", nx, ny);
+        return tm_error_set(err, TM_EINVAL, "a field of %zu x %zu samples is too large: at most "
+                            "2^30 FFT samples per side", nx, ny);
 
     tm_field_plan *p = calloc(1, sizeof *p);
     if (!p)

@@ -174,10 +174,13 @@ tm_status tm_psd_fit_powerlaw(const double *freq, const double *psd, size_t nbin
         free(lp);
         return tm_error_set(err, TM_ENOMEM, "out of memory");
     }
-    size_t m = 0;
+    size_t m = 0, in_band = 0;
     double slf = 0.0;
     for (size_t k = 1; k < nbins; k++) {
-        if (freq[k] < lo || freq[k] > hi || !(psd[k] > 0.0))
+        if (freq[k] < lo || freq[k] > hi)
+            continue;
+        in_band++;
+        if (!(psd[k] > 0.0))
             continue;
         lf[m] = log(freq[k] / n0);
         lp[m] = log(psd[k]);
@@ -187,10 +190,17 @@ tm_status tm_psd_fit_powerlaw(const double *freq, const double *psd, size_t nbin
     if (m < 3) {
         free(lf);
         free(lp);
+        if (in_band >= 3)
+            return tm_error_set(err, TM_EINVAL,
+                                "the PSD is zero in %zu of the %zu bins inside the fitting band "
+                                "[%g, %g] cycles/m: the profile has no roughness there to fit "
+                                "(at least 3 bins with power are needed)", in_band - m, in_band,
+                                lo, hi);
         return tm_error_set(err, TM_EINVAL,
                             "only %zu PSD bins lie inside the fitting band [%g, %g] cycles/m "
                             "(the band shrunk by one bin of %g cycles/m): the profile is too "
-                            "short for this band, at least 3 bins are needed", m, lo, hi, df);
+                            "short for this band, at least 3 bins are needed", in_band, lo, hi,
+                            df);
     }
     /* golden-section search of the convex profile likelihood over w in [0, 10] */
     double a = 0.0, b = 10.0, gr = 0.5 * (sqrt(5.0) - 1.0);
@@ -239,6 +249,14 @@ tm_status tm_road_analyse(const double *z, size_t n, double dx, const tm_road_sp
         if (!isfinite(z[i]))
             return tm_error_set(err, TM_EINVAL, "profile sample %zu (x = %g m) is not finite", i,
                                 (double)i * dx);
+    /* A constant profile has no spectrum at all; say so rather than "too short". A straight
+     * ramp has no power after prewhitening either (the fit reports its zero PSD). */
+    size_t first_diff = 1;
+    while (first_diff < n && z[first_diff] == z[0])
+        first_diff++;
+    if (n >= 2 && first_diff == n)
+        return tm_error_set(err, TM_EINVAL, "the profile is constant (all %zu samples are %g m): "
+                            "zero variance, no spectrum to fit", n, z[0]);
     size_t L = seglen ? seglen : tm_psd_default_segment(n > 1 ? n - 1 : n);
     size_t nb = L / 2 + 1;
     double *freq = freq_out ? freq_out : malloc(nb * sizeof *freq);

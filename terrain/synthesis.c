@@ -31,6 +31,7 @@
 #include "fftw_util.h"
 
 #include <fftw3.h>
+#include <limits.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -239,17 +240,30 @@ tm_status tm_road_plan_create(const tm_road_spec *spec, size_t n, double dx,
     tm_status st = tm_road_spec_check(spec, n, dx, err);
     if (st != TM_OK)
         return st;
-    /* Memory: the profile itself plus cell tables plus (FFT) the work arrays. */
-    size_t m_est = spec->cells ? spec->cells : (size_t)((spec->n2 - spec->n1) * (double)tm__fft_size(n) * dx) + 2;
+    /* Memory: the profile itself plus cell tables plus (FFT) the work arrays. The FFT length
+     * M >= n, so n alone bounds the need from below: refuse an absurd n before looking for
+     * its FFT size (the search is cheap, the allocations it implies are not). */
+    double lim = (double)spec->mem_limit;
+    double floor_bytes = (double)n * 8.0 * 3.0 + (double)n * 24.0;
+    if (floor_bytes > lim)
+        return tm_error_set(err, TM_ELIMIT,
+                            "a profile of %zu samples needs more than %.0f MiB, over the memory "
+                            "limit of %.0f MiB: shorten it, coarsen dx, or raise the memory limit",
+                            n, floor_bytes / 1048576.0, lim / 1048576.0);
+    size_t M_est = tm__fft_size(n);
+    if (M_est == 0)
+        return tm_error_set(err, TM_EINVAL, "a profile of %zu samples is too long for an FFT "
+                            "length in %zu bits", n, sizeof(size_t) * 8);
+    double m_est = spec->cells ? (double)spec->cells
+                               : floor((spec->n2 - spec->n1) * (double)M_est * dx) + 2.0;
     if (spec->cells == 0 && (spec->jitter || spec->spacing == TM_SPACING_LOG))
         m_est = TM_DEFAULT_CELLS;
-    double bytes = (double)n * 8.0 * 3.0 + (double)m_est * 64.0 + (double)tm__fft_size(n) * 24.0;
-    if (bytes > (double)spec->mem_limit)
+    double bytes = (double)n * 8.0 * 3.0 + m_est * 64.0 + (double)M_est * 24.0;
+    if (bytes > lim)
         return tm_error_set(err, TM_ELIMIT,
                             "a profile of %zu samples needs about %.0f MiB, over the memory "
-                            "limit of %.0f MiB: shorten it, coarsen dx, or raise the limit "
-                            "(--max-memory MiB)", n, bytes / 1048576.0,
-                            (double)spec->mem_limit / 1048576.0);
+                            "limit of %.0f MiB: shorten it, coarsen dx, or raise the memory limit",
+                            n, bytes / 1048576.0, lim / 1048576.0);
 
     tm_road_plan *p = calloc(1, sizeof *p);
     if (!p)
@@ -299,6 +313,12 @@ tm_status tm_road_plan_create(const tm_road_spec *spec, size_t n, double dx,
                             spec->cells, spec->n1, spec->n2, dx);
     }
     p->method = (spec->method == TM_METHOD_DIRECT || p->M == 0) ? TM_METHOD_DIRECT : TM_METHOD_FFT;
+    if (p->method == TM_METHOD_FFT && p->M > (size_t)INT_MAX) {
+        size_t M = p->M;
+        tm_road_plan_free(p);
+        return tm_error_set(err, TM_EINVAL, "an FFT of length %zu is longer than FFTW's int "
+                            "sizes allow (%d): shorten the profile or coarsen dx", M, INT_MAX);
+    }
     if (p->method == TM_METHOD_FFT) {
         double *rbuf = fftw_malloc(p->M * sizeof(double));
         fftw_complex *cbuf = fftw_malloc((p->M / 2 + 1) * sizeof(fftw_complex));

@@ -1,11 +1,15 @@
 /*
  * test_road.c — the ISO 8608 road generator: classes, validation, accuracy of the
  * synthesised spectrum (issue #2 acceptance), FFT = direct sum, reproducibility, tracks,
- * 2-D fields, Welch scaling.
+ * 2-D fields, Welch scaling; issue #16: the FFT size search, huge sizes refused at once,
+ * constant and straight profiles named as such.
  */
 #include "testutil.h"
 
+#include <time.h>
+
 #include "terramc/terrain.h"
+#include "../terrain/fftw_util.h" /* tm__fft_size: internal, linked from libterramc.a */
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
@@ -455,10 +459,108 @@ static void test_field_validation(void **state)
     tm_error e;
     assert_int_equal(tm_field_plan_create(&s, 100000, 100000, 0.05, 0.05, &p, &e), TM_ELIMIT);
     assert_non_null(strstr(e.message, "MiB"));
-    assert_non_null(strstr(e.message, "--max-memory"));
+    /* the library names no command-line option (trial and run have no --max-memory); the
+     * message ends so that a command can append how to raise the limit */
+    assert_null(strstr(e.message, "--max-memory"));
+    assert_non_null(strstr(e.message, "raise the memory limit"));
     assert_int_equal(tm_field_plan_create(&s, 100, 100, 0.05, 0.3, &p, &e), TM_EINVAL);
     assert_non_null(strstr(e.message, "largest valid dy"));
     assert_null(p);
+}
+
+/* ------------------------------------------------------------------ sizes (issue #16) */
+
+static double seconds_now(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static int smooth7(size_t m)
+{
+    if (m == 0)
+        return 0;
+    static const size_t f[4] = {2, 3, 5, 7};
+    for (int k = 0; k < 4; k++)
+        while (m % f[k] == 0)
+            m /= f[k];
+    return m == 1;
+}
+
+/* The smallest 2^a 3^b 5^c 7^d >= n, against a linear search up to 30000, and for huge n a
+ * 7-smooth result >= n found at once (the linear search took 66 s for n = 2e13). */
+static void test_fft_size(void **state)
+{
+    (void)state;
+    size_t expect = 30000; /* 2^4 3 5^4 */
+    assert_true(smooth7(expect));
+    for (size_t n = 30000; n-- > 0;) {
+        if (smooth7(n))
+            expect = n;
+        if (n == 0)
+            expect = 1;
+        size_t got = tm__fft_size(n);
+        if (got != expect)
+            fail_msg("tm__fft_size(%zu) = %zu, expected %zu", n, got, expect);
+    }
+    const size_t big[] = {(size_t)2e13 + 1, (size_t)2e16 + 1, ((size_t)1 << 62) + 1,
+                          ((size_t)1 << 63) + 1};
+    double t0 = seconds_now();
+    for (size_t k = 0; k < sizeof big / sizeof *big; k++) {
+        size_t m = tm__fft_size(big[k]);
+        assert_true(m >= big[k]);
+        assert_true(smooth7(m));
+    }
+    assert_true(seconds_now() - t0 < 0.5);
+    /* no 7-smooth number >= SIZE_MAX - 1 fits in a size_t */
+    assert_int_equal(tm__fft_size(SIZE_MAX), 0);
+}
+
+/* Sizes far beyond the memory limit are refused before any FFT size or allocation. */
+static void test_huge_sizes_refused_at_once(void **state)
+{
+    (void)state;
+    tm_road_spec s;
+    spec_class(&s, 'C');
+    tm_road_plan *p = NULL;
+    tm_field_plan *f = NULL;
+    tm_error e;
+    double t0 = seconds_now();
+    assert_int_equal(tm_road_plan_create(&s, (size_t)2e13 + 1, 0.05, &p, &e), TM_ELIMIT);
+    assert_non_null(strstr(e.message, "20000000000001 samples"));
+    assert_non_null(strstr(e.message, "memory limit of 2048 MiB"));
+    assert_null(strstr(e.message, "--max-memory"));
+    assert_int_equal(tm_road_plan_create(&s, SIZE_MAX / 2, 0.05, &p, &e), TM_ELIMIT);
+    assert_int_equal(tm_field_plan_create(&s, (size_t)1 << 40, (size_t)1 << 40, 0.05, 0.05, &f, &e),
+                     TM_ELIMIT);
+    assert_null(strstr(e.message, "--max-memory"));
+    assert_true(seconds_now() - t0 < 0.5);
+    assert_null(p);
+    assert_null(f);
+}
+
+/* A constant profile is named constant, a straight ramp as having no power, not "too short". */
+static void test_flat_profiles(void **state)
+{
+    (void)state;
+    size_t n = 8001;
+    double *z = malloc(n * sizeof *z);
+    tm_road_spec band;
+    tm_road_spec_init(&band);
+    tm_road_report rep;
+    tm_error e;
+    for (size_t i = 0; i < n; i++)
+        z[i] = 0.25;
+    assert_int_equal(tm_road_analyse(z, n, 0.05, &band, 0, 0, &rep, NULL, NULL, &e), TM_EINVAL);
+    assert_non_null(strstr(e.message, "constant"));
+    assert_non_null(strstr(e.message, "zero variance"));
+    for (size_t i = 0; i < n; i++)
+        z[i] = 0.125 * (double)i; /* a slope of 2.5 exactly: every difference equal */
+    assert_int_equal(tm_road_analyse(z, n, 0.05, &band, 0, 0, &rep, NULL, NULL, &e), TM_EINVAL);
+    assert_non_null(strstr(e.message, "PSD is zero"));
+    assert_null(strstr(e.message, "too short"));
+    free(z);
 }
 
 /* ------------------------------------------------------------------ Welch */
@@ -506,6 +608,9 @@ int main(void)
         cmocka_unit_test(test_field_anisotropic_grid),
         cmocka_unit_test(test_field_validation),
         cmocka_unit_test(test_welch_scaling),
+        cmocka_unit_test(test_fft_size),
+        cmocka_unit_test(test_huge_sizes_refused_at_once),
+        cmocka_unit_test(test_flat_profiles),
     };
     return cmocka_run_group_tests_name("road generator", tests, NULL, NULL);
 }
