@@ -9,6 +9,7 @@
  */
 #include "terramc/core.h"
 #include "terramc/terrain.h"
+#include "input_util.h"
 
 #include <Random123/philox.h>
 #include <Random123/u01fixedpt.h>
@@ -96,6 +97,93 @@ double tm_rng_uniform_open(tm_rng *rng)
 
 /* ------------------------------------------------------------------ atomic files */
 
+/* What a file type is called in a message. */
+static const char *file_kind(mode_t m)
+{
+    if (S_ISDIR(m))
+        return "a directory";
+    if (S_ISCHR(m))
+        return "a character device";
+    if (S_ISBLK(m))
+        return "a block device";
+    if (S_ISFIFO(m))
+        return "a FIFO";
+    if (S_ISSOCK(m))
+        return "a socket";
+    return "not a regular file";
+}
+
+/* errno values of creating a file that say the path cannot be used (bad input), as opposed
+ * to a failure of the machine (no space, I/O error, too many open files, ...). */
+static int path_errno(int e)
+{
+    return e == EACCES || e == EPERM || e == EROFS || e == ENOENT || e == ENOTDIR ||
+           e == EISDIR || e == ELOOP || e == ENAMETOOLONG || e == ETXTBSY;
+}
+
+/* The temporary name "<dir>/.<base>.XXXXXX" of path into tmp (len >= strlen(path) + 16);
+ * NULL when path ends in '/', else the base name. */
+static const char *temp_name(const char *path, char *tmp)
+{
+    const char *slash = strrchr(path, '/');
+    const char *base = slash ? slash + 1 : path;
+    if (!*base)
+        return NULL;
+    size_t dirlen = (size_t)(base - path); /* includes the '/' */
+    size_t baselen = strlen(base);
+    memcpy(tmp, path, dirlen);
+    tmp[dirlen] = '.';
+    memcpy(tmp + dirlen + 1, base, baselen);
+    memcpy(tmp + dirlen + 1 + baselen, ".XXXXXX", 8);
+    return base;
+}
+
+/* What is at an output path now: TM_OK when nothing or a regular file is there, else a
+ * message with status st. */
+static tm_status check_target(const char *path, tm_status st, tm_error *err)
+{
+    struct stat sb;
+    if (stat(path, &sb) != 0)
+        return TM_OK;
+    if (S_ISDIR(sb.st_mode))
+        return tm_error_set(err, st, "output '%s' is a directory; expected a file name", path);
+    if (!S_ISREG(sb.st_mode))
+        return tm_error_set(err, st, "output '%s' is %s; expected a regular file (outputs "
+                            "are replaced as a whole)", path, file_kind(sb.st_mode));
+    return TM_OK;
+}
+
+tm_status tm_atomic_check_path(const char *path, tm_error *err)
+{
+    char tmp[sizeof ((tm_atomic_file *)0)->tmp];
+    if (!path || !*path)
+        return tm_error_set(err, TM_EINVAL, "empty output path");
+    if (strlen(path) + 16 >= sizeof tmp)
+        return tm_error_set(err, TM_EINVAL, "output path too long (%zu characters, at most %zu)",
+                            strlen(path), sizeof tmp - 16);
+    if (!temp_name(path, tmp))
+        return tm_error_set(err, TM_EINVAL, "output path '%s' names a directory, not a file", path);
+    tm_status st = check_target(path, TM_EINVAL, err);
+    if (st != TM_OK)
+        return st;
+    if (access(path, F_OK) == 0 && access(path, W_OK) != 0 &&
+        (errno == EACCES || errno == EPERM || errno == EROFS)) {
+        int e = errno;
+        return tm_error_set(err, TM_EINVAL, "output '%s' is read-only (%s); make it writable or "
+                            "choose another name", path, strerror(e));
+    }
+    /* The directory: create (and remove) a temporary the way tm_atomic_open will. */
+    int fd = mkstemp(tmp);
+    if (fd < 0) {
+        int e = errno;
+        return tm_error_set(err, path_errno(e) ? TM_EINVAL : e == ENOMEM ? TM_ENOMEM : TM_EIO,
+                            "cannot write '%s': %s", path, strerror(e));
+    }
+    close(fd);
+    unlink(tmp);
+    return TM_OK;
+}
+
 tm_status tm_atomic_open(tm_atomic_file *f, const char *path, tm_error *err)
 {
     memset(f, 0, sizeof *f);
@@ -105,18 +193,18 @@ tm_status tm_atomic_open(tm_atomic_file *f, const char *path, tm_error *err)
         return tm_error_set(err, TM_EINVAL, "output path too long (%zu characters, at most %zu)",
                             strlen(path), sizeof f->tmp - 16);
     snprintf(f->path, sizeof f->path, "%s", path);
-    /* The temporary lives in the target's directory so that rename() is atomic:
-     * "<dir>/.<base>.XXXXXX". */
-    const char *slash = strrchr(path, '/');
-    const char *base = slash ? slash + 1 : path;
-    if (!*base)
+    /* The temporary lives in the target's directory so that rename() is atomic. */
+    if (!temp_name(path, f->tmp)) {
+        f->tmp[0] = '\0';
         return tm_error_set(err, TM_EINVAL, "output path '%s' names a directory, not a file", path);
-    size_t dirlen = (size_t)(base - path); /* includes the '/' */
-    size_t baselen = strlen(base);
-    memcpy(f->tmp, path, dirlen);
-    f->tmp[dirlen] = '.';
-    memcpy(f->tmp + dirlen + 1, base, baselen);
-    memcpy(f->tmp + dirlen + 1 + baselen, ".XXXXXX", 8);
+    }
+    /* rename() fails only at the end on a directory, and would replace a device node or a
+     * FIFO: refuse those now. */
+    tm_status st = check_target(path, TM_EIO, err);
+    if (st != TM_OK) {
+        f->tmp[0] = '\0';
+        return st;
+    }
     int fd = mkstemp(f->tmp);
     if (fd < 0) {
         int e = errno;
@@ -138,30 +226,106 @@ tm_status tm_atomic_open(tm_atomic_file *f, const char *path, tm_error *err)
     return TM_OK;
 }
 
+/* Flush, fsync and close f's stream; 0, or the errno of the first failure (EIO when the
+ * stream's error flag was set without one). */
+static int atomic_finish(tm_atomic_file *f)
+{
+    /* After a failed write the data stays buffered, so this flush fails again and errno
+     * then holds the reason (errno from the first failure may have been overwritten since). */
+    int e = 0;
+    errno = 0;
+    if (fflush(f->fp) != 0)
+        e = errno ? errno : EIO;
+    else if (ferror(f->fp))
+        e = EIO;
+    if (!e && fsync(fileno(f->fp)) != 0)
+        e = errno ? errno : EIO;
+    errno = 0;
+    if (fclose(f->fp) != 0 && !e)
+        e = errno ? errno : EIO;
+    f->fp = NULL;
+    return e;
+}
+
 tm_status tm_atomic_commit(tm_atomic_file *f, tm_error *err)
 {
     if (!f->fp)
         return tm_error_set(err, TM_EINTERNAL, "atomic file '%s' is not open", f->path);
-    int bad = ferror(f->fp);
-    if (fflush(f->fp) != 0)
-        bad = 1;
-    if (!bad && fsync(fileno(f->fp)) != 0)
-        bad = 1;
-    int e = errno;
-    if (fclose(f->fp) != 0)
-        bad = 1;
-    f->fp = NULL;
-    if (bad) {
-        unlink(f->tmp);
-        return tm_error_set(err, TM_EIO, "cannot write '%s': %s", f->path,
-                            e ? strerror(e) : "write error");
+    return tm_atomic_commit_all(f, 1, err);
+}
+
+tm_status tm_atomic_commit_all(tm_atomic_file *files, size_t n, tm_error *err)
+{
+    /* Phase 1: every temporary file complete and on disk, before any is renamed. */
+    tm_status st = TM_OK;
+    for (size_t k = 0; k < n; k++) {
+        tm_atomic_file *f = &files[k];
+        if (!f->fp) {
+            if (f->tmp[0] && st == TM_OK)
+                st = tm_error_set(err, TM_EINTERNAL, "atomic file '%s' is not open", f->path);
+            continue;
+        }
+        int e = atomic_finish(f);
+        if (e && st == TM_OK)
+            st = tm_error_set(err, TM_EIO, "cannot write '%s': %s", f->path, strerror(e));
     }
-    if (rename(f->tmp, f->path) != 0) {
-        e = errno;
-        unlink(f->tmp);
-        return tm_error_set(err, TM_EIO, "cannot write '%s': %s", f->path, strerror(e));
+    if (st != TM_OK) {
+        for (size_t k = 0; k < n; k++)
+            tm_atomic_abort(&files[k]);
+        return st;
     }
-    return TM_OK;
+    /* Phase 2: rename them all. A file that is replaced keeps a hard link to its old
+     * contents until the end, so that a failed rename (which the checks at open time make
+     * unlikely) can put back every file renamed before it: all or nothing. */
+    enum { BAK_NONE, BAK_LINK, BAK_NEW };
+    char (*bak)[sizeof files->tmp + 8] = n ? calloc(n, sizeof *bak) : NULL;
+    unsigned char *kind = n ? calloc(n, 1) : NULL;
+    if (n && (!bak || !kind)) {
+        free(bak);
+        free(kind);
+        for (size_t k = 0; k < n; k++)
+            tm_atomic_abort(&files[k]);
+        return tm_error_set(err, TM_ENOMEM, "out of memory");
+    }
+    size_t done = 0;
+    for (; done < n; done++) {
+        tm_atomic_file *f = &files[done];
+        if (!f->tmp[0])
+            continue;
+        struct stat sb;
+        kind[done] = BAK_NEW;
+        if (lstat(f->path, &sb) == 0) {
+            kind[done] = BAK_NONE;
+            snprintf(bak[done], sizeof bak[done], "%s.old", f->tmp);
+            if (link(f->path, bak[done]) == 0)
+                kind[done] = BAK_LINK;
+        }
+        if (rename(f->tmp, f->path) != 0) {
+            int e = errno;
+            st = tm_error_set(err, TM_EIO, "cannot write '%s': %s", f->path, strerror(e));
+            if (kind[done] == BAK_LINK)
+                unlink(bak[done]);
+            break;
+        }
+        f->tmp[0] = '\0';
+    }
+    if (st != TM_OK) {
+        for (size_t k = 0; k < done; k++) {
+            if (kind[k] == BAK_LINK)
+                rename(bak[k], files[k].path);
+            else if (kind[k] == BAK_NEW)
+                unlink(files[k].path);
+        }
+        for (size_t k = done; k < n; k++)
+            tm_atomic_abort(&files[k]);
+    } else {
+        for (size_t k = 0; k < n; k++)
+            if (kind[k] == BAK_LINK)
+                unlink(bak[k]);
+    }
+    free(bak);
+    free(kind);
+    return st;
 }
 
 void tm_atomic_abort(tm_atomic_file *f)
@@ -173,4 +337,69 @@ void tm_atomic_abort(tm_atomic_file *f)
     if (f->tmp[0])
         unlink(f->tmp);
     f->tmp[0] = '\0';
+}
+
+/* ------------------------------------------------------------------ bounded input files */
+
+/* "1 GiB", "256 MiB" or "N bytes". */
+static void size_text(long long b, char *buf, size_t len)
+{
+    if (b >= (1LL << 30) && b % (1LL << 30) == 0)
+        snprintf(buf, len, "%lld GiB", b >> 30);
+    else if (b >= (1LL << 20) && b % (1LL << 20) == 0)
+        snprintf(buf, len, "%lld MiB", b >> 20);
+    else
+        snprintf(buf, len, "%lld bytes", b);
+}
+
+tm_status tm__input_too_large(const char *path, const char *what, long long max_bytes,
+                              tm_error *err)
+{
+    char lim[32];
+    size_text(max_bytes, lim, sizeof lim);
+    return tm_error_set(err, TM_ELIMIT, "'%s' holds more than %lld bytes, over the limit of %s "
+                        "for %s", path, max_bytes, lim, what);
+}
+
+tm_status tm__open_input(const char *path, const char *what, long long max_bytes, FILE **out,
+                         tm_error *err)
+{
+    *out = NULL;
+    /* O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer. */
+    int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+    if (fd < 0) {
+        int e = errno;
+        tm_status st = e == ENOMEM ? TM_ENOMEM : path_errno(e) ? TM_EINVAL : TM_EIO;
+        return tm_error_set(err, st, "cannot read '%s': %s", path, strerror(e));
+    }
+    struct stat sb;
+    if (fstat(fd, &sb) != 0) {
+        int e = errno;
+        close(fd);
+        return tm_error_set(err, TM_EIO, "cannot read '%s': %s", path, strerror(e));
+    }
+    if (!S_ISREG(sb.st_mode)) {
+        close(fd);
+        return tm_error_set(err, TM_EINVAL, "cannot read '%s': it is %s; expected %s (a regular "
+                            "file)", path, file_kind(sb.st_mode), what);
+    }
+    if ((long long)sb.st_size > max_bytes) {
+        close(fd);
+        char lim[32];
+        size_text(max_bytes, lim, sizeof lim);
+        return tm_error_set(err, TM_ELIMIT, "'%s' is %lld bytes, over the limit of %s (%lld "
+                            "bytes) for %s", path, (long long)sb.st_size, lim, max_bytes, what);
+    }
+    int fl = fcntl(fd, F_GETFL);
+    if (fl != -1)
+        (void)fcntl(fd, F_SETFL, fl & ~O_NONBLOCK);
+    FILE *fp = fdopen(fd, "rb");
+    if (!fp) {
+        int e = errno;
+        close(fd);
+        return tm_error_set(err, e == ENOMEM ? TM_ENOMEM : TM_EIO, "cannot read '%s': %s", path,
+                            strerror(e));
+    }
+    *out = fp;
+    return TM_OK;
 }

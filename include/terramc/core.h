@@ -108,10 +108,25 @@ typedef struct tm_atomic_file {
     char path[4096];   /**< final path */
 } tm_atomic_file;
 
-/** Open a temporary file in path's directory. TM_EIO with the reason when impossible. */
+/** Open a temporary file in path's directory. TM_EIO with the reason when impossible
+ *  (including a target that is a directory or another non-regular file, which rename()
+ *  would fail on or replace). */
 tm_status tm_atomic_open(tm_atomic_file *f, const char *path, tm_error *err);
-/** Flush, fsync, close and rename to the final path; on failure the temp file is removed. */
+/** Check, before any work, that path can be an output: TM_EINVAL with the reason when the
+ *  path is unusable (empty, too long, ends in '/', is a directory or another non-regular
+ *  file, a read-only file, or its directory is missing, not writable or read-only: tried by
+ *  creating and removing a temporary there) — bad input; TM_EIO / TM_ENOMEM when the
+ *  machine fails (no space, I/O error, too many open files). Nothing is left behind. */
+tm_status tm_atomic_check_path(const char *path, tm_error *err);
+/** Flush, fsync, close and rename to the final path; on failure the temp file is removed
+ *  (TM_EIO, the message ends with the system's reason, e.g. "No space left on device"). */
 tm_status tm_atomic_commit(tm_atomic_file *f, tm_error *err);
+/** Commit several outputs of one operation together or not at all: first every open file is
+ *  flushed, synced and closed (any failure removes every temporary and renames nothing),
+ *  then all are renamed; should a rename fail, the files renamed before it are put back
+ *  (a replaced file from a hard link kept until the end, a new one removed). Entries that
+ *  were never opened (or already aborted) are skipped. */
+tm_status tm_atomic_commit_all(tm_atomic_file *files, size_t n, tm_error *err);
 /** Close and remove the temp file; the final path is untouched. */
 void tm_atomic_abort(tm_atomic_file *f);
 
