@@ -60,6 +60,7 @@
  * expected.
  */
 #include "terramc/terrain.h"
+#include "input_util.h"
 
 #include <errno.h>
 #include <math.h>
@@ -188,13 +189,16 @@ static void crg_write_comment(FILE *fp, const char *comment)
     }
 }
 
-tm_status tm_crg_write(const char *path, const tm_grid *grid, const char *comment,
-                       tm_error *err)
+/* Check grid for an OpenCRG export to name (a path, for messages); val receives the six
+ * $ROAD_CRG values. */
+static tm_status crg_check_grid(const char *name, const tm_grid *grid, double val[K_COUNT],
+                                tm_error *err)
 {
     if (!grid)
         return tm_error_set(err, TM_EINVAL, "cannot write OpenCRG file: grid is NULL");
-    if (!path || !*path)
+    if (!name || !*name)
         return tm_error_set(err, TM_EINVAL, "cannot write OpenCRG file: empty path");
+    const char *path = name;
     if (!grid->z)
         return tm_error_set(err, TM_EINVAL, "cannot write '%s': grid heights z are NULL", path);
     if (grid->nx < 2 || grid->ny < 2)
@@ -211,7 +215,6 @@ tm_status tm_crg_write(const char *path, const tm_grid *grid, const char *commen
     if (!(grid->dy > 0.0 && isfinite(grid->dy)))
         return tm_error_set(err, TM_EINVAL, "cannot write '%s': dy = %g, must be finite and "
                             "> 0", path, grid->dy);
-    double val[K_COUNT];
     val[K_START_U] = grid->x0;
     val[K_END_U] = grid->x0 + (double)(grid->nx - 1) * grid->dx;
     val[K_INC_U] = grid->dx;
@@ -222,13 +225,19 @@ tm_status tm_crg_write(const char *path, const tm_grid *grid, const char *commen
         if (!isfinite(val[k]))
             return tm_error_set(err, TM_EINVAL, "cannot write '%s': %s = %g is not finite "
                                 "(check x0, v0 and the grid extent)", path, crg_keys[k], val[k]);
+    size_t n = grid->nx * grid->ny;
+    for (size_t k = 0; k < n; k++)
+        if (isinf(grid->z[k]))
+            return tm_error_set(err, TM_EINVAL,
+                                "cannot write '%s': z[%zu] (ix %zu, iy %zu) is infinite; "
+                                "OpenCRG holds finite heights or *missing* (NaN)",
+                                path, k, k / grid->ny, k % grid->ny);
+    return TM_OK;
+}
 
-    tm_atomic_file f;
-    tm_status st = tm_atomic_open(&f, path, err);
-    if (st != TM_OK)
-        return st;
-    FILE *fp = f.fp;
-
+/* The file's text, to fp (checked grid). */
+static void crg_emit(FILE *fp, const tm_grid *grid, const char *comment, const double val[K_COUNT])
+{
     fputs("$CT\n", fp);
     if (comment)
         crg_write_comment(fp, comment);
@@ -249,13 +258,6 @@ tm_status tm_crg_write(const char *path, const tm_grid *grid, const char *commen
         const double *row = grid->z + ix * grid->ny;
         size_t used = 0;
         for (size_t iy = 0; iy < grid->ny; iy++) {
-            if (isinf(row[iy])) {
-                tm_atomic_abort(&f);
-                return tm_error_set(err, TM_EINVAL,
-                                    "cannot write '%s': z[%zu] (ix %zu, iy %zu) is infinite; "
-                                    "OpenCRG holds finite heights or *missing* (NaN)",
-                                    path, ix * grid->ny + iy, ix, iy);
-            }
             crg_format_value(row[iy], line + used);
             used += CRG_FIELD;
             if (used == CRG_PER_LINE * CRG_FIELD || iy + 1 == grid->ny) {
@@ -265,7 +267,38 @@ tm_status tm_crg_write(const char *path, const tm_grid *grid, const char *commen
             }
         }
     }
+}
+
+tm_status tm_crg_write(const char *path, const tm_grid *grid, const char *comment,
+                       tm_error *err)
+{
+    double val[K_COUNT];
+    tm_status st = crg_check_grid(path, grid, val, err);
+    if (st != TM_OK)
+        return st;
+    tm_atomic_file f;
+    st = tm_atomic_open(&f, path, err);
+    if (st != TM_OK)
+        return st;
+    crg_emit(f.fp, grid, comment, val);
     return tm_atomic_commit(&f, err);
+}
+
+tm_status tm_crg_write_fp(FILE *fp, const char *name, const tm_grid *grid, const char *comment,
+                          tm_error *err)
+{
+    if (!fp)
+        return tm_error_set(err, TM_EINVAL, "cannot write OpenCRG file: no stream given (NULL)");
+    double val[K_COUNT];
+    tm_status st = crg_check_grid(name, grid, val, err);
+    if (st != TM_OK)
+        return st;
+    errno = 0;
+    crg_emit(fp, grid, comment, val);
+    if (ferror(fp))
+        return tm_error_set(err, TM_EIO, "cannot write '%s': %s", name,
+                            strerror(errno ? errno : EIO));
+    return TM_OK;
 }
 
 /* ================================================================== reading */
@@ -278,6 +311,7 @@ typedef struct crg_reader {
     size_t len;
     size_t lineno;     /* 1-based number of the current line */
     tm_error *err;
+    long long bytes;   /* read so far, against TM_CRG_MAX_BYTES */
 } crg_reader;
 
 /* Next line: 1, 0 at the end of the file, -1 on an error (recorded). */
@@ -286,19 +320,24 @@ static int crg_next_line(crg_reader *r, tm_status *st)
     errno = 0;
     ssize_t n = getline(&r->line, &r->cap, r->fp);
     if (n < 0) {
+        if (errno == ENOMEM) {
+            *st = tm_error_set(r->err, TM_ENOMEM, "out of memory reading '%s'", r->path);
+            return -1;
+        }
         if (ferror(r->fp)) {
             *st = tm_error_set(r->err, TM_EIO, "cannot read '%s' after line %zu: %s", r->path,
                                r->lineno, errno ? strerror(errno) : "read error");
-            return -1;
-        }
-        if (errno == ENOMEM) {
-            *st = tm_error_set(r->err, TM_ENOMEM, "out of memory reading '%s'", r->path);
             return -1;
         }
         return 0;
     }
     r->lineno++;
     r->len = (size_t)n;
+    r->bytes += (long long)n;
+    if (r->bytes > TM_CRG_MAX_BYTES) {
+        *st = tm__input_too_large(r->path, "an OpenCRG file", TM_CRG_MAX_BYTES, r->err);
+        return -1;
+    }
     if (memchr(r->line, '\0', r->len)) {
         *st = tm_error_set(r->err, TM_EFORMAT, "'%s' line %zu: contains a NUL byte; expected "
                            "text", r->path, r->lineno);
@@ -770,11 +809,12 @@ tm_status tm_crg_read(const char *path, tm_crg **crg, tm_error *err)
     *crg = NULL;
     if (!path || !*path)
         return tm_error_set(err, TM_EINVAL, "cannot read OpenCRG file: empty path");
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return tm_error_set(err, TM_EIO, "cannot read '%s': %s", path, strerror(errno));
+    FILE *fp = NULL;
+    tm_status ost = tm__open_input(path, "an OpenCRG file", TM_CRG_MAX_BYTES, &fp, err);
+    if (ost != TM_OK)
+        return ost;
 
-    crg_reader r = {fp, path, NULL, 0, 0, 0, err};
+    crg_reader r = {fp, path, NULL, 0, 0, 0, err, 0};
     crg_header h;
     memset(&h, 0, sizeof h);
     size_t nx = 0, ny = 0;

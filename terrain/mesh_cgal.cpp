@@ -38,6 +38,7 @@
  * Şenbaşlar), Polygon Mesh Processing (Loriot, Rouxel-Labbe, Tournois, Yaz), I/O Streams.
  */
 #include "terramc/terrain.h"
+#include "input_util.h"
 
 #include <algorithm>
 #include <array>
@@ -45,6 +46,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <exception>
 #include <fstream>
@@ -283,7 +285,35 @@ struct Candidate {
     }
 };
 
-tm_status greedy_tin(const Grid &G, double max_error, Tin &tin, tm_error *err)
+/* The memory budget of a TIN build (bytes; limit 0 = none): a fixed part per grid node and
+ * a part per TIN vertex, plus the greedy heap's storage (see tm_mesh_create_from_grid_limit
+ * in terramc/terrain.h for the constants and what they cover). */
+struct Budget {
+    double limit;   /* bytes, 0 = unlimited */
+    double fixed;   /* nodes * TM_MESH_BYTES_PER_NODE */
+    size_t nodes;
+    bool over(size_t vertices, size_t heap_entries) const
+    {
+        if (limit <= 0.0)
+            return false;
+        /* a std::vector grows by doubling: up to twice the entries in storage */
+        double heap = 2.0 * (double)heap_entries * (double)sizeof(Candidate);
+        return fixed + (double)vertices * TM_MESH_BYTES_PER_VERTEX + heap > limit;
+    }
+    tm_status fail(size_t vertices, tm_error *err) const
+    {
+        return tm_error_set(err, TM_ELIMIT,
+                            "the TIN outgrew the memory limit of %.0f MiB at %zu vertices (of "
+                            "the grid's %zu nodes; about %d bytes per vertex and %d per node): "
+                            "raise the vertical tolerance, coarsen the grid, or raise the "
+                            "memory limit",
+                            limit / 1048576.0, vertices, nodes, TM_MESH_BYTES_PER_VERTEX,
+                            TM_MESH_BYTES_PER_NODE);
+    }
+};
+
+tm_status greedy_tin(const Grid &G, double max_error, const Budget &budget, Tin &tin,
+                     tm_error *err)
 {
     const tm_grid *g = G.g;
     Delaunay dt;
@@ -325,6 +355,8 @@ tm_status greedy_tin(const Grid &G, double max_error, Tin &tin, tm_error *err)
             if (!dt.is_infinite(fc))
                 rescan(fc);
         } while (++fc != end);
+        if (budget.over(dt.number_of_vertices(), pq.size()))
+            return budget.fail(dt.number_of_vertices(), err);
     }
 
     tin.nodes.clear();
@@ -435,9 +467,19 @@ struct Collapse_stop {
     }
 };
 
-tm_status collapse_tin(const Grid &G, double max_error, Tin &tin, tm_error *err)
+tm_status collapse_tin(const Grid &G, double max_error, const Budget &budget, Tin &tin,
+                       tm_error *err)
 {
     const tm_grid *g = G.g;
+    /* the full grid mesh and the simplifier's per-edge data exist from the start */
+    double need = budget.fixed + (double)budget.nodes * TM_MESH_COLLAPSE_BYTES_PER_NODE;
+    if (budget.limit > 0.0 && need > budget.limit)
+        return tm_error_set(err, TM_ELIMIT,
+                            "edge collapse of a %lld x %lld grid starts from the full grid mesh "
+                            "and needs about %.0f MiB, over the memory limit of %.0f MiB: use "
+                            "greedy insertion, coarsen the grid, or raise the memory limit",
+                            (long long)G.nx, (long long)G.ny, need / 1048576.0,
+                            budget.limit / 1048576.0);
     Mesh sm;
     sm.reserve((Mesh::size_type)(G.nx * G.ny), (Mesh::size_type)(3 * G.nx * G.ny),
                (Mesh::size_type)(2 * G.nx * G.ny));
@@ -506,6 +548,43 @@ Format format_of(const char *path)
          : ext == "stl" ? Format::STL : Format::NONE;
 }
 
+/* Sample windows of the vertex-count estimate: MESH_WINDOWS x MESH_WINDOWS windows of at
+ * most MESH_WINDOW x MESH_WINDOW nodes, evenly spread over the grid. */
+constexpr int MESH_WINDOWS = 4;
+constexpr size_t MESH_WINDOW = 65;
+
+/* Fraction of the nodes a greedy TIN of each window keeps, over all windows. On class B-E
+ * fields it is within 5 % of the whole grid's fraction from 13 % of the nodes up, and
+ * overestimates it at sparse TINs (+24 % at 0.4 %), where each window's own corners and
+ * borders weigh more (docs/mesh.md §6). */
+tm_status sample_density(const tm_grid *g, double max_error, double *density, size_t *wx,
+                         size_t *wy, tm_error *err)
+{
+    size_t nx = std::min(g->nx, MESH_WINDOW), ny = std::min(g->ny, MESH_WINDOW);
+    std::vector<double> z(nx * ny);
+    tm_grid w{nx, ny, g->dx, g->dy, 0.0, 0.0, z.data()};
+    Grid W{&w, (int64_t)nx, (int64_t)ny};
+    Budget none{0.0, 0.0, nx * ny};
+    size_t kept = 0, total = 0;
+    for (int a = 0; a < MESH_WINDOWS; a++)
+        for (int b = 0; b < MESH_WINDOWS; b++) {
+            size_t i0 = (size_t)((double)(g->nx - nx) * (a + 0.5) / MESH_WINDOWS);
+            size_t j0 = (size_t)((double)(g->ny - ny) * (b + 0.5) / MESH_WINDOWS);
+            for (size_t i = 0; i < nx; i++)
+                std::memcpy(&z[i * ny], g->z + (i0 + i) * g->ny + j0, ny * sizeof(double));
+            Tin tin;
+            tm_status s = greedy_tin(W, max_error, none, tin, err);
+            if (s != TM_OK)
+                return s;
+            kept += tin.nodes.size();
+            total += nx * ny;
+        }
+    *density = (double)kept / (double)total;
+    *wx = nx;
+    *wy = ny;
+    return TM_OK;
+}
+
 } /* namespace */
 
 struct tm_mesh {
@@ -516,6 +595,13 @@ extern "C" {
 
 tm_status tm_mesh_create_from_grid_method(const tm_grid *grid, double max_error,
                                           tm_mesh_method method, tm_mesh **mesh, tm_error *err)
+{
+    return tm_mesh_create_from_grid_limit(grid, max_error, method, 0, mesh, err);
+}
+
+tm_status tm_mesh_create_from_grid_limit(const tm_grid *grid, double max_error,
+                                         tm_mesh_method method, size_t mem_limit,
+                                         tm_mesh **mesh, tm_error *err)
 {
     tm_error_clear(err);
     if (!mesh)
@@ -535,11 +621,41 @@ tm_status tm_mesh_create_from_grid_method(const tm_grid *grid, double max_error,
     tm_status st = check_grid(grid, err);
     if (st != TM_OK)
         return st;
+    size_t nodes = grid->nx * grid->ny;
+    Budget budget{(double)mem_limit, (double)nodes * TM_MESH_BYTES_PER_NODE, nodes};
+    if (budget.over(4, 0))
+        return tm_error_set(err, TM_ELIMIT,
+                            "a TIN of a %zu x %zu grid needs more than %.0f MiB for its per-node "
+                            "arrays alone (%d bytes per node), over the memory limit of %.0f "
+                            "MiB: coarsen the grid or raise the memory limit",
+                            grid->nx, grid->ny, budget.fixed / 1048576.0, TM_MESH_BYTES_PER_NODE,
+                            budget.limit / 1048576.0);
     return guarded(err, "mesh", [&]() -> tm_status {
         Grid G{grid, (int64_t)grid->nx, (int64_t)grid->ny};
+        if (method == TM_MESH_GREEDY && budget.over(nodes, 0)) {
+            /* Even the whole grid as a TIN would not fit: estimate the vertex count from
+             * sample windows before spending minutes on a build that would fail. */
+            double density = 0.0;
+            size_t wx = 0, wy = 0;
+            tm_status s = sample_density(grid, max_error, &density, &wx, &wy, err);
+            if (s != TM_OK)
+                return s;
+            double est = density * (double)nodes;
+            double need = budget.fixed + est * TM_MESH_BYTES_PER_VERTEX;
+            if (need > TM_MESH_ESTIMATE_MARGIN * budget.limit)
+                return tm_error_set(err, TM_ELIMIT,
+                                    "the TIN of this %zu x %zu grid would have about %.3g vertices "
+                                    "(%.1f %% of the nodes, estimated from %d sample windows of "
+                                    "%zu x %zu nodes) and need about %.0f MiB, over the memory "
+                                    "limit of %.0f MiB: raise the vertical tolerance, coarsen the "
+                                    "grid, or raise the memory limit",
+                                    grid->nx, grid->ny, est, 100.0 * density,
+                                    MESH_WINDOWS * MESH_WINDOWS, wx, wy, need / 1048576.0,
+                                    budget.limit / 1048576.0);
+        }
         Tin tin;
-        tm_status s = method == TM_MESH_GREEDY ? greedy_tin(G, max_error, tin, err)
-                                               : collapse_tin(G, max_error, tin, err);
+        tm_status s = method == TM_MESH_GREEDY ? greedy_tin(G, max_error, budget, tin, err)
+                                               : collapse_tin(G, max_error, budget, tin, err);
         if (s != TM_OK)
             return s;
         tm_mesh *m = new tm_mesh;
@@ -702,7 +818,8 @@ tm_status tm_mesh_write(const tm_mesh *mesh, const char *path, tm_error *err)
         return st;
     st = guarded(err, "mesh write", [&]() -> tm_status {
         /* CGAL writes to a stream on the temporary file; tm_atomic_commit then syncs it and
-         * renames it over the target. */
+         * renames it over the target. errno after a failed write is the reason. */
+        errno = 0;
         std::ofstream os(f.tmp, std::ios::out | std::ios::trunc | std::ios::binary);
         auto np = CGAL::parameters::stream_precision(17);
         bool ok = os.good();
@@ -725,9 +842,13 @@ tm_status tm_mesh_write(const tm_mesh *mesh, const char *path, tm_error *err)
         case Format::NONE:
             break;
         }
+        int e = errno;
         os.close();
+        if (!e)
+            e = errno;
         if (!ok || os.fail())
-            return tm_error_set(err, TM_EIO, "cannot write '%s': write error", path);
+            return tm_error_set(err, TM_EIO, "cannot write '%s': %s", path,
+                                e ? std::strerror(e) : "write error");
         return TM_OK;
     });
     if (st != TM_OK) {
@@ -747,9 +868,12 @@ tm_status tm_mesh_read(const char *path, tm_mesh **mesh, tm_error *err)
     if (st != TM_OK)
         return st;
     {
-        std::ifstream probe(path, std::ios::binary);
-        if (!probe)
-            return tm_error_set(err, TM_EIO, "cannot read '%s': %s", path, std::strerror(errno));
+        /* a regular file of at most TM_MESH_MAX_BYTES, never a FIFO or a device */
+        FILE *fp = nullptr;
+        st = tm__open_input(path, "a mesh file", TM_MESH_MAX_BYTES, &fp, err);
+        if (st != TM_OK)
+            return st;
+        std::fclose(fp);
     }
     return guarded(err, "mesh read", [&]() -> tm_status {
         tm_mesh *m = new tm_mesh;

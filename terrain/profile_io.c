@@ -5,8 +5,10 @@
  * separated by commas; names are trimmed of blanks and of one pair of surrounding double
  * quotes; a UTF-8 byte-order mark before it is skipped. Every further line is a data row
  * with exactly as many comma-separated cells as the header has names. Lines may end in LF
- * or CRLF; empty lines are allowed only at the end of the file. Sizes are limited only by
- * memory (lines and arrays grow as needed).
+ * or CRLF; empty lines are allowed only at the end of the file. Size limits: the file must
+ * be a regular file (a FIFO, a device such as /dev/zero or a directory is refused unread) of
+ * at most TM_PROFILE_CSV_MAX_BYTES (1 GiB), counted while reading as well, and hold at most
+ * TM_PROFILE_CSV_MAX_ROWS (16 777 216) data rows; the arrays then need at most 256 MiB.
  *
  * Column choice (tm_profile_read_csv in terramc/terrain.h): the x column is xcol, or the
  * first column; it is not read when dx > 0 is given and xcol is NULL. The z column is zcol,
@@ -25,6 +27,7 @@
  * UTF-8).
  */
 #include "terramc/terrain.h"
+#include "input_util.h"
 
 #include <errno.h>
 #include <math.h>
@@ -227,9 +230,10 @@ tm_status tm_profile_read_csv(const char *path, const char *xcol, const char *zc
         return tm_error_set(err, TM_EINVAL, "cannot read '%s': dx = %g; expected a finite "
                             "spacing > 0 [m], or <= 0 to take it from the x column", path, dx);
 
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return tm_error_set(err, TM_EIO, "cannot read '%s': %s", path, strerror(errno));
+    FILE *fp = NULL;
+    tm_status ost = tm__open_input(path, "a profile CSV file", TM_PROFILE_CSV_MAX_BYTES, &fp, err);
+    if (ost != TM_OK)
+        return ost;
 
     tm_status st = TM_OK;
     char *line = NULL;
@@ -242,24 +246,30 @@ tm_status tm_profile_read_csv(const char *path, const char *xcol, const char *zc
     int want_x = (dx <= 0.0) || xcol != NULL;
     size_t xi = SIZE_MAX, zi = SIZE_MAX;
     char shown[48];
+    long long bytes = 0;       /* read so far, against TM_PROFILE_CSV_MAX_BYTES */
 
     for (;;) {
         errno = 0;
         ssize_t got = getline(&line, &cap, fp);
         if (got < 0) {
+            if (errno == ENOMEM) {
+                st = tm_error_set(err, TM_ENOMEM, "out of memory reading '%s'", path);
+                goto done;
+            }
             if (ferror(fp)) {
                 st = tm_error_set(err, TM_EIO, "cannot read '%s' after line %zu: %s", path,
                                   lineno, errno ? strerror(errno) : "read error");
-                goto done;
-            }
-            if (errno == ENOMEM) {
-                st = tm_error_set(err, TM_ENOMEM, "out of memory reading '%s'", path);
                 goto done;
             }
             break;
         }
         lineno++;
         size_t len = (size_t)got;
+        bytes += (long long)got;
+        if (bytes > TM_PROFILE_CSV_MAX_BYTES) {
+            st = tm__input_too_large(path, "a profile CSV file", TM_PROFILE_CSV_MAX_BYTES, err);
+            goto done;
+        }
         if (memchr(line, '\0', len)) {
             st = tm_error_set(err, TM_EFORMAT, "'%s' line %zu: contains a NUL byte; expected "
                               "text", path, lineno);
@@ -355,6 +365,12 @@ tm_status tm_profile_read_csv(const char *path, const char *xcol, const char *zc
                               "not greater than x = %.17g on line %zu; expected strictly "
                               "increasing x", path, lineno, xi + 1, h.names[xi], xv,
                               xs[rows - 1], lineno - 1);
+            goto done;
+        }
+        if (rows == TM_PROFILE_CSV_MAX_ROWS) {
+            st = tm_error_set(err, TM_ELIMIT, "'%s' line %zu: more than %zu data rows, the "
+                              "limit for a profile CSV file", path, lineno,
+                              (size_t)TM_PROFILE_CSV_MAX_ROWS);
             goto done;
         }
         if (!push(&xs, &zs, &rows_cap, rows, xv, zv, want_x)) {

@@ -734,9 +734,26 @@ static void test_crg_read_malformed(void **state)
     fclose(f);
     assert_int_equal(tm_crg_read(path, &crg, &err), TM_EFORMAT);
     assert_non_null(strstr(err.message, "line 2"));
+    /* sparse file over TM_CRG_MAX_BYTES: refused by its size, unread */
+    f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(ftruncate(fileno(f), (off_t)TM_CRG_MAX_BYTES + 1), 0);
+    fclose(f);
+    assert_int_equal(tm_crg_read(path, &crg, &err), TM_ELIMIT);
+    assert_non_null(strstr(err.message, "1 GiB"));
+    /* a path that cannot be read, or is not a regular file, is bad input: TM_EINVAL, at once */
     snprintf(path, sizeof path, "%s/missing.crg", dir);
-    assert_int_equal(tm_crg_read(path, &crg, &err), TM_EIO);
-    assert_int_equal(tm_crg_read(dir, &crg, &err), TM_EIO);
+    assert_int_equal(tm_crg_read(path, &crg, &err), TM_EINVAL);
+    assert_non_null(strstr(err.message, "missing.crg"));
+    assert_int_equal(tm_crg_read(dir, &crg, &err), TM_EINVAL);
+    assert_non_null(strstr(err.message, "a directory"));
+    assert_int_equal(tm_crg_read("/dev/zero", &crg, &err), TM_EINVAL);
+    assert_non_null(strstr(err.message, "character device"));
+    snprintf(path, sizeof path, "%s/fifo.crg", dir);
+    assert_int_equal(mkfifo(path, 0600), 0);
+    assert_int_equal(tm_crg_read(path, &crg, &err), TM_EINVAL);
+    assert_non_null(strstr(err.message, "a FIFO"));
+    unlink(path);
     assert_int_equal(tm_crg_read(path, NULL, &err), TM_EINVAL);
     rm_dir(dir);
 }

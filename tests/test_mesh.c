@@ -9,8 +9,9 @@
  * triangles; the edge-collapse alternative keeps the same bound; OBJ, PLY and OFF read back
  * (CGAL IO) with the same vertex and face counts and the same measured errors; CGAL's
  * validity, manifold, disc and self-intersection checks pass; every bad input of the API
- * and of the CLI is rejected (exit 2, one message, no file); the same seed gives the same
- * bytes, and the CLI's field matches the API's.
+ * is rejected; the memory budget refuses, stops or builds as it should; the same seed gives
+ * the same bytes, and the CLI's field matches the API's. The CLI's bad input (exit 2, one
+ * message, no file) lives in the catalogue, tests/badinput/mesh.cases.
  */
 #include "testutil.h"
 
@@ -439,6 +440,50 @@ static void test_read_back(void **state)
 
 /* ------------------------------------------------------------------ bad input, API */
 
+/* The memory budget (issue #16): refused up front when the estimate is far over, stopped
+ * during the build when it runs over, built when it fits; the full build is the same mesh
+ * with or without a budget. 512 x 512 class C at 1 mm keeps about 87 000 vertices. */
+static void test_budget(void **state)
+{
+    (void)state;
+    tm_grid g = road_grid('C', 25.55, 25.55, 0.05, 1);
+    assert_int_equal(g.nx, 512);
+    size_t nodes = g.nx * g.ny;
+    tm_mesh *m = NULL, *ref = NULL;
+    tm_error e;
+    assert_int_equal(tm_mesh_create_from_grid(&g, 1e-3, &ref, &e), TM_OK);
+    size_t V = tm_mesh_vertex_count(ref);
+    assert_true(V > 60000 && V < 120000);
+    double need = (double)nodes * TM_MESH_BYTES_PER_NODE + (double)V * TM_MESH_BYTES_PER_VERTEX;
+    /* far below the estimate: refused before the build, naming the estimate */
+    assert_int_equal(tm_mesh_create_from_grid_limit(&g, 1e-3, TM_MESH_GREEDY,
+                                                    (size_t)(need / 2.0), &m, &e), TM_ELIMIT);
+    assert_null(m);
+    assert_non_null(strstr(e.message, "estimated from 16 sample windows"));
+    assert_non_null(strstr(e.message, "raise the memory limit"));
+    /* within the estimate's margin but below the need: the build stops at the limit */
+    assert_int_equal(tm_mesh_create_from_grid_limit(&g, 1e-3, TM_MESH_GREEDY,
+                                                    (size_t)(need * 0.8), &m, &e), TM_ELIMIT);
+    assert_null(m);
+    assert_non_null(strstr(e.message, "outgrew the memory limit"));
+    /* the per-node arrays alone over the limit */
+    assert_int_equal(tm_mesh_create_from_grid_limit(&g, 1e-3, TM_MESH_GREEDY, nodes, &m, &e),
+                     TM_ELIMIT);
+    assert_non_null(strstr(e.message, "per-node arrays"));
+    /* edge collapse needs its full grid mesh from the start */
+    assert_int_equal(tm_mesh_create_from_grid_limit(&g, 1e-3, TM_MESH_COLLAPSE,
+                                                    (size_t)(need * 2.0), &m, &e), TM_ELIMIT);
+    assert_non_null(strstr(e.message, "edge collapse"));
+    /* enough: the same TIN as without a budget */
+    assert_int_equal(tm_mesh_create_from_grid_limit(&g, 1e-3, TM_MESH_GREEDY,
+                                                    (size_t)(need * 1.1), &m, &e), TM_OK);
+    assert_int_equal(tm_mesh_vertex_count(m), V);
+    assert_int_equal(tm_mesh_face_count(m), tm_mesh_face_count(ref));
+    tm_mesh_free(m);
+    tm_mesh_free(ref);
+    free((double *)g.z);
+}
+
 static void expect_einval(tm_status st, const tm_error *e, const char *needle)
 {
     assert_int_equal(st, TM_EINVAL);
@@ -484,6 +529,7 @@ static void test_bad_api(void **state)
     expect_einval(tm_mesh_write(m, p, &e), &e, "unsupported");
     assert_false(tu_exists(p));
     assert_int_equal(tm_mesh_write(m, "/nonexistent/dir/x.ply", &e), TM_EIO);
+    assert_non_null(strstr(e.message, "No such file or directory")); /* the errno text */
     assert_non_null(strstr(e.message, "/nonexistent/dir/x.ply"));
     /* measured against a grid it does not sit on */
     tm_grid other = {4, 3, 0.1, 0.1, 0.05, 0.0, z};
@@ -493,7 +539,19 @@ static void test_bad_api(void **state)
     tm_mesh_free(NULL);
 
     tm_mesh *r = NULL;
-    assert_int_equal(tm_mesh_read("/nonexistent/x.obj", &r, &e), TM_EIO);
+    /* a path that cannot be read, or is not a regular file: bad input, refused unread */
+    assert_int_equal(tm_mesh_read("/nonexistent/x.obj", &r, &e), TM_EINVAL);
+    assert_null(r);
+    in_dir(p, sizeof p, "adir.obj");
+    assert_int_equal(mkdir(p, 0700), 0);
+    assert_int_equal(tm_mesh_read(p, &r, &e), TM_EINVAL);
+    assert_non_null(strstr(e.message, "a directory"));
+    rmdir(p);
+    in_dir(p, sizeof p, "fifo.off");
+    assert_int_equal(mkfifo(p, 0600), 0);
+    assert_int_equal(tm_mesh_read(p, &r, &e), TM_EINVAL);
+    assert_non_null(strstr(e.message, "a FIFO"));
+    unlink(p);
     assert_null(r);
     in_dir(p, sizeof p, "junk.off");
     FILE *f = fopen(p, "w");
@@ -517,69 +575,6 @@ static char *read_in_dir(const char *name)
 
 /* One bad input (every '@' in args stands for the test directory; outputs go to @/bad):
  * exit 2, one line on stderr containing needle, no mesh file, no temporary file. */
-static void bad(const char *args, const char *needle)
-{
-    char cmd[2048];
-    size_t n = 0;
-    for (const char *c = args; *c && n + sizeof dir + 1 < sizeof cmd; c++) {
-        if (*c == '@')
-            n += (size_t)snprintf(cmd + n, sizeof cmd - n, "%s", dir);
-        else
-            cmd[n++] = *c;
-    }
-    cmd[n] = '\0';
-    int rc = run(cmd);
-    char *err = read_in_dir("err.txt");
-    if (rc != 2)
-        fail_msg("'%s': exit %d (expected 2); stderr: %s", cmd, rc, err);
-    if (!strstr(err, needle))
-        fail_msg("'%s': stderr '%s' lacks '%s'", cmd, err, needle);
-    char *nl = strchr(err, '\n');
-    assert_true(nl && nl[1] == '\0');
-    free(err);
-    /* the output directory is still empty: no mesh, no temporary file */
-    assert_int_equal(tu_system("test -z \"$(ls -A '%s/bad')\"", dir), 0);
-}
-
-static void test_cli_bad_input(void **state)
-{
-    (void)state;
-    assert_int_equal(tu_system("mkdir '%s/bad'", dir), 0);
-    bad("mesh -o @/bad/m.png", "unsupported mesh format");
-    bad("mesh -o @/bad/m", "unsupported mesh format");
-    bad("mesh --max-error 0 -o @/bad/m.ply", "--max-error 0");
-    bad("mesh --max-error -0.001 -o @/bad/m.ply", "> 0 m");
-    bad("mesh --max-error nan -o @/bad/m.ply", "not a finite number");
-    bad("mesh --max-error x -o @/bad/m.ply", "'x'");
-    bad("mesh --length 0.01 -o @/bad/m.ply", "at least 2 x 2");
-    bad("mesh --width 0.01 -o @/bad/m.ply", "1 samples");
-    bad("mesh --length 0 -o @/bad/m.ply", "--length 0");
-    bad("mesh --dy -1 -o @/bad/m.ply", "--dy -1");
-    bad("mesh --dx 0.2 -o @/bad/m.ply", "largest valid dx");
-    bad("mesh --class Z -o @/bad/m.ply", "A B C D E F G H");
-    bad("mesh --class B --gd0 1e-5 -o @/bad/m.ply", "not both");
-    bad("mesh --waviness 0 -o @/bad/m.ply", "(0, 10]");
-    bad("mesh --algorithm best -o @/bad/m.ply", "greedy or collapse");
-    bad("mesh --bogus -o @/bad/m.ply", "--bogus");
-    bad("mesh -o @/bad/m.ply extra", "extra");
-    bad("mesh --max-memory 0 -o @/bad/m.ply", "--max-memory 0");
-    bad("mesh --length 1000 --width 1000 --dx 0.01 --max-memory 1 -o @/bad/m.ply", "MiB");
-    bad("mesh -o /nonexistent/dir/m.ply", "/nonexistent/dir/m.ply");
-    bad("mesh --input @/none.crg -o @/bad/m.ply", "none.crg");
-    /* an OpenCRG grid with a missing (NaN) height */
-    double z[4 * 3];
-    for (int k = 0; k < 12; k++)
-        z[k] = 0.001 * k;
-    z[7] = NAN;
-    tm_grid g = {4, 3, 0.1, 0.1, 0.0, -0.1, z};
-    char p[512];
-    in_dir(p, sizeof p, "nan.crg");
-    tm_error e;
-    assert_int_equal(tm_crg_write(p, &g, NULL, &e), TM_OK);
-    bad("mesh --input @/nan.crg -o @/bad/m.ply", "node (2, 1)");
-    bad("mesh --input @/nan.crg -o @/bad/m.ply", "finite heights");
-}
-
 static cJSON *stdout_json(void)
 {
     char *s = read_in_dir("out.txt");
@@ -681,7 +676,7 @@ int main(void)
         cmocka_unit_test(test_collapse),
         cmocka_unit_test(test_read_back),
         cmocka_unit_test(test_bad_api),
-        cmocka_unit_test(test_cli_bad_input),
+        cmocka_unit_test(test_budget),
         cmocka_unit_test(test_cli_json_and_determinism),
     };
     return cmocka_run_group_tests_name("meshes", tests, setup, teardown);

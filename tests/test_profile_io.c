@@ -268,8 +268,23 @@ static void test_bad_arguments(void **state)
     fixture *f = *state;
     char missing[200];
     snprintf(missing, sizeof missing, "%s/none.csv", f->dir);
-    read_bad(missing, NULL, NULL, 0.0, TM_EIO, "none.csv", NULL);
-    read_bad(f->dir, NULL, NULL, 0.0, TM_EIO, NULL, NULL);
+    /* a path that cannot be read is bad input (TM_EINVAL), like anything that is not a
+     * regular file: refused before a byte is read, so /dev/zero and a FIFO end at once */
+    read_bad(missing, NULL, NULL, 0.0, TM_EINVAL, "none.csv", "No such file");
+    read_bad(f->dir, NULL, NULL, 0.0, TM_EINVAL, "a directory", "regular file");
+    read_bad("/dev/zero", NULL, NULL, 0.0, TM_EINVAL, "character device", "regular file");
+    char fifo[220];
+    snprintf(fifo, sizeof fifo, "%s/fifo.csv", f->dir);
+    assert_int_equal(mkfifo(fifo, 0600), 0);
+    read_bad(fifo, NULL, NULL, 0.0, TM_EINVAL, "a FIFO", NULL);
+    /* a file over the size limit (sparse: no disk used) is refused without reading it */
+    char big[220];
+    snprintf(big, sizeof big, "%s/big.csv", f->dir);
+    FILE *bf = fopen(big, "wb");
+    assert_non_null(bf);
+    assert_int_equal(ftruncate(fileno(bf), (off_t)TM_PROFILE_CSV_MAX_BYTES + 1), 0);
+    fclose(bf);
+    read_bad(big, NULL, NULL, 0.0, TM_ELIMIT, "1073741825 bytes", "1 GiB");
     const char *p = put(state, "x,z\n0,0\n1,0\n");
     read_bad(p, NULL, NULL, NAN, TM_EINVAL, "dx", NULL);
     read_bad(p, NULL, NULL, INFINITY, TM_EINVAL, "dx", NULL);
@@ -280,6 +295,32 @@ static void test_bad_arguments(void **state)
     fwrite("x,z\n0,0\n1,\0\n", 1, 12, fp);
     fclose(fp);
     read_bad(p, NULL, NULL, 0.0, TM_EFORMAT, "line 3", "NUL");
+}
+
+/* TM_PROFILE_CSV_MAX_ROWS rows are read; one more is refused naming the line. */
+static void test_row_limit(void **state)
+{
+    fixture *f = *state;
+    char p[220];
+    snprintf(p, sizeof p, "%s/rows.csv", f->dir);
+    FILE *fp = fopen(p, "wb");
+    assert_non_null(fp);
+    fputs("z\n", fp);
+    for (size_t i = 0; i < TM_PROFILE_CSV_MAX_ROWS; i++)
+        fputs(i % 2 ? "1\n" : "0\n", fp);
+    assert_int_equal(fclose(fp), 0);
+    double *z = NULL, dxo = 0.0;
+    size_t n = 0;
+    tm_error err;
+    assert_int_equal(tm_profile_read_csv(p, NULL, NULL, 0.05, &z, &n, &dxo, &err), TM_OK);
+    assert_int_equal(n, TM_PROFILE_CSV_MAX_ROWS);
+    assert_double_equal(z[1], 1.0, 0.0);
+    free(z);
+    fp = fopen(p, "ab");
+    fputs("0\n", fp);
+    fclose(fp);
+    read_bad(p, NULL, NULL, 0.05, TM_ELIMIT, "16777216 data rows", "line 16777218");
+    unlink(p);
 }
 
 int main(void)
@@ -299,6 +340,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_too_few_rows, setup, teardown),
         cmocka_unit_test_setup_teardown(test_unknown_column, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_arguments, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_row_limit, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

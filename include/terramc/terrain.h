@@ -284,15 +284,33 @@ tm_status tm_road_analyse(const double *z, size_t n, double dx, const tm_road_sp
 tm_status tm_crg_write(const char *path, const tm_grid *grid, const char *comment,
                        tm_error *err);
 
+/** The same text to an open stream (e.g. one of several tm_atomic_file outputs committed
+ *  together); name is used in messages. Nothing is written when the grid is refused
+ *  (TM_EINVAL); TM_EIO when the stream reports a write error. */
+tm_status tm_crg_write_fp(FILE *fp, const char *name, const tm_grid *grid, const char *comment,
+                          tm_error *err);
+
+/** Largest OpenCRG file tm_crg_read accepts: 1 GiB (about 97 million heights; the grid then
+ *  takes at most about 800 MiB). */
+#define TM_CRG_MAX_BYTES (1LL << 30)
+
 /** An OpenCRG file read back: grid heights and reference-line values. */
 typedef struct tm_crg tm_crg;
 /** Read an OpenCRG text file of the subset tm_crg_write produces (LRFI, fixed width),
- *  strictly: TM_EFORMAT with the file and line of the first deviation, TM_EIO when it
- *  cannot be read. */
+ *  strictly: TM_EFORMAT with the file and line of the first deviation. The path must name a
+ *  regular file (a directory, FIFO or device such as /dev/zero is refused unread) of at most
+ *  TM_CRG_MAX_BYTES: TM_EINVAL when the path cannot be read (missing, not permitted, not a
+ *  regular file), TM_ELIMIT when the file is larger, TM_EIO when reading fails, TM_ENOMEM. */
 tm_status tm_crg_read(const char *path, tm_crg **crg, tm_error *err);
 void tm_crg_free(tm_crg *crg);
 /** The grid of a read file (valid until tm_crg_free). */
 const tm_grid *tm_crg_grid(const tm_crg *crg);
+
+/** Largest profile CSV file tm_profile_read_csv accepts: 1 GiB. */
+#define TM_PROFILE_CSV_MAX_BYTES (1LL << 30)
+/** Most data rows tm_profile_read_csv accepts: 2^24 = 16 777 216 (838 km at 0.05 m; the x
+ *  and z arrays then take 256 MiB). */
+#define TM_PROFILE_CSV_MAX_ROWS ((size_t)1 << 24)
 
 /**
  * Read a uniformly sampled profile from CSV: a header line, then numeric rows. xcol names
@@ -300,6 +318,10 @@ const tm_grid *tm_crg_grid(const tm_crg *crg);
  * height column (NULL: the second column, or the first when dx > 0). With dx <= 0 the
  * spacing is taken from the x column and must be uniform to 1e-6 relative; otherwise a
  * TM_EFORMAT error names the row. *z is malloc'ed; *dx_out receives the spacing.
+ * The path must name a regular file (a directory, FIFO or device such as /dev/zero is
+ * refused unread: TM_EINVAL, as for a missing or unreadable path) of at most
+ * TM_PROFILE_CSV_MAX_BYTES holding at most TM_PROFILE_CSV_MAX_ROWS rows (TM_ELIMIT beyond);
+ * TM_EIO when reading fails, TM_ENOMEM when memory runs out.
  */
 tm_status tm_profile_read_csv(const char *path, const char *xcol, const char *zcol,
                               double dx, double **z, size_t *n, double *dx_out,
@@ -334,6 +356,33 @@ tm_status tm_mesh_create_from_grid(const tm_grid *grid, double max_error, tm_mes
 /** The same with a choice of method. */
 tm_status tm_mesh_create_from_grid_method(const tm_grid *grid, double max_error,
                                           tm_mesh_method method, tm_mesh **mesh, tm_error *err);
+
+/** Memory model of a TIN build (bytes), measured on the development machine (docs/mesh.md
+ *  §6): per vertex of the TIN, the peak over the build (Delaunay triangulation, heap
+ *  entries beyond those counted directly), the Surface_mesh, the measurement and the CGAL
+ *  checks of terramc mesh; per node of the grid, the arrays over all nodes (the node ->
+ *  vertex map, the measurement's per-node errors); per node for edge collapse, the full grid
+ *  mesh and the simplifier's data, which exist from the start. */
+#define TM_MESH_BYTES_PER_VERTEX 400
+#define TM_MESH_BYTES_PER_NODE 16
+#define TM_MESH_COLLAPSE_BYTES_PER_NODE 400
+/** Greedy insertion with a budget first estimates the TIN's vertex count from 16 sample
+ *  windows of 65 x 65 nodes when even the full grid would not fit, and refuses up front
+ *  when the estimate needs more than this factor times the budget (the estimate runs up to
+ *  about 25 % high on sparse TINs; between 1 and 1.5 times the build decides). */
+#define TM_MESH_ESTIMATE_MARGIN 1.5
+
+/**
+ * The same within a memory budget: mem_limit bytes (0 = no limit) for the TIN's own data
+ * by the model above (the grid's heights are the caller's and not counted). Greedy
+ * insertion refuses up front when the estimate above says it cannot fit, and checks the
+ * budget after every insertion, stopping with TM_ELIMIT (nothing returned, all freed) as
+ * soon as it is exceeded; edge collapse, whose need is known from the grid size, is refused
+ * up front. The message ends "raise the memory limit" (a command appends how).
+ */
+tm_status tm_mesh_create_from_grid_limit(const tm_grid *grid, double max_error,
+                                         tm_mesh_method method, size_t mem_limit,
+                                         tm_mesh **mesh, tm_error *err);
 void tm_mesh_free(tm_mesh *mesh);
 /** Number of vertices / faces (0 for NULL). */
 size_t tm_mesh_vertex_count(const tm_mesh *mesh);
@@ -385,12 +434,18 @@ tm_status tm_mesh_check_path(const char *path, tm_error *err);
  * Write mesh to path, the format by extension, through CGAL's writers: .off and .obj ASCII
  * with 17 significant digits (exact), .ply binary little-endian doubles (exact), .stl binary
  * with 32-bit floats (rounded: about 4e-6 m at 50 m). Atomic (temp file beside path, then
- * rename); TM_EINVAL for an unknown extension, TM_EIO when it cannot be written.
+ * rename); TM_EINVAL for an unknown extension, TM_EIO when it cannot be written (the message
+ * ends with the system's reason, e.g. "No space left on device").
  */
 tm_status tm_mesh_write(const tm_mesh *mesh, const char *path, tm_error *err);
 
+/** Largest mesh file tm_mesh_read accepts: 1 GiB. */
+#define TM_MESH_MAX_BYTES (1LL << 30)
+
 /** Read a mesh written by tm_mesh_write (or any OFF/OBJ/PLY/STL polygon mesh CGAL reads).
- *  TM_EIO when unreadable, TM_EFORMAT when malformed. */
+ *  The path must name a regular file of at most TM_MESH_MAX_BYTES (TM_EINVAL when it is
+ *  missing, unreadable or not a regular file, TM_ELIMIT when larger); TM_EFORMAT when
+ *  malformed, TM_EIO when reading fails. */
 tm_status tm_mesh_read(const char *path, tm_mesh **mesh, tm_error *err);
 
 /* ================================================================ end of meshes */
