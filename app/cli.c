@@ -21,17 +21,63 @@ void cli_error(const char *cmd, const char *fmt, ...)
     fputc('\n', stderr);
 }
 
-int cli_double(const char *cmd, const char *opt, const char *s, double *out)
+/* A finite number in decimal notation only ([+-]digits[.digits][e[+-]digits], no blanks, no
+ * hexadecimal, no inf/nan) into *v; -1 when s is not one, -2 when it is one outside the
+ * range of a double (overflow, or underflow to zero or a subnormal). */
+static int parse_decimal(const char *s, double *v)
 {
+    const char *p = s;
+    if (*p == '+' || *p == '-')
+        p++;
+    int digits = 0;
+    while (isdigit((unsigned char)*p)) {
+        p++;
+        digits++;
+    }
+    if (*p == '.') {
+        p++;
+        while (isdigit((unsigned char)*p)) {
+            p++;
+            digits++;
+        }
+    }
+    if (!digits)
+        return -1;
+    if (*p == 'e' || *p == 'E') {
+        p++;
+        if (*p == '+' || *p == '-')
+            p++;
+        if (!isdigit((unsigned char)*p))
+            return -1;
+        while (isdigit((unsigned char)*p))
+            p++;
+    }
+    if (*p)
+        return -1;
     char *end;
     errno = 0;
-    double v = strtod(s, &end);
-    if (end == s || *end != '\0' || errno == ERANGE || !isfinite(v)) {
-        cli_error(cmd, "%s '%s' is not a finite number", opt, s);
+    double x = strtod(s, &end);
+    if (end != p)
+        return -1;
+    if (errno == ERANGE || !isfinite(x))
+        return -2;
+    *v = x;
+    return 0;
+}
+
+int cli_double(const char *cmd, const char *opt, const char *s, double *out)
+{
+    if (!*s) {
+        cli_error(cmd, "%s needs a value: got an empty string, expected a finite number", opt);
         return -1;
     }
-    *out = v;
-    return 0;
+    int r = parse_decimal(s, out);
+    if (r == -2)
+        cli_error(cmd, "%s '%s' is outside the range of a double (magnitudes from about 2.2e-308 "
+                       "to 1.8e308, or 0)", opt, s);
+    else if (r)
+        cli_error(cmd, "%s '%s' is not a finite number (decimal, e.g. 0.05 or 64e-6)", opt, s);
+    return r ? -1 : 0;
 }
 
 int cli_size(const char *cmd, const char *opt, const char *s, size_t *out)
@@ -72,19 +118,35 @@ int cli_range(const char *cmd, const char *opt, const char *s, double *a, double
 {
     const char *colon = strchr(s, ':');
     if (!colon) {
-        cli_error(cmd, "%s '%s' is not of the form N1:N2", opt, s);
+        cli_error(cmd, "%s '%s' is not of the form N1:N2 (two numbers, e.g. 0.011:2.83)", opt, s);
         return -1;
     }
     char left[128];
     size_t len = (size_t)(colon - s);
-    if (len == 0 || len >= sizeof left) {
-        cli_error(cmd, "%s '%s' is not of the form N1:N2", opt, s);
+    if (len == 0 || !colon[1]) {
+        cli_error(cmd, "%s '%s' lacks the %s bound: expected N1:N2 (two numbers, e.g. "
+                       "0.011:2.83)", opt, s, len == 0 ? "lower" : "upper");
+        return -1;
+    }
+    if (len >= sizeof left) {
+        cli_error(cmd, "%s '%.40s...' is not of the form N1:N2: the lower bound is too long", opt,
+                  s);
         return -1;
     }
     memcpy(left, s, len);
     left[len] = '\0';
-    if (cli_double(cmd, opt, left, a) || cli_double(cmd, opt, colon + 1, b))
+    double v1 = 0.0, v2 = 0.0;
+    int bad1 = parse_decimal(left, &v1) != 0;
+    int bad2 = !bad1 && parse_decimal(colon + 1, &v2) != 0;
+    if (bad1 || bad2) {
+        /* (out of range or not a number: either way not a usable bound) */
+        cli_error(cmd, "%s '%s': the %s bound '%s' is not a finite number; expected N1:N2 (two "
+                       "numbers, e.g. 0.011:2.83)", opt, s, bad1 ? "lower" : "upper",
+                  bad1 ? left : colon + 1);
         return -1;
+    }
+    *a = v1;
+    *b = v2;
     return 0;
 }
 

@@ -21,7 +21,8 @@ const char *const cli_help_classify =
     "Fit Gd(n) = Gd(n0) (n/n0)^-w to a measured, uniformly sampled profile and report\n"
     "Gd(n0), w, the ISO 8608 class, the RMS and the IRI.\n"
     "\n"
-    "  FILE.csv         header line, then numeric rows (e.g. x_m,z_m as `terramc road` writes)\n"
+    "  FILE.csv         header line, then numeric rows (e.g. x_m,z_m as `terramc road` writes);\n"
+    "                   a regular file of at most 1 GiB and 16777216 data rows\n"
     "  --column NAME    height column (default: z_m if present, else the second column)\n"
     "  --x-column NAME  abscissa column in m (default: the first column)\n"
     "  --dx D           sample spacing in m; then no abscissa column is used\n"
@@ -104,12 +105,12 @@ int cmd_classify(int argc, char **argv)
     tm_error err;
     /* default height column: z_m when the file has one */
     tm_status st = tm_profile_read_csv(path, xcol, zcol ? zcol : "z_m", dx, &z, &n, &dxo, &err);
-    if (st != TM_OK && !zcol)
+    /* no z_m column (a TM_EINVAL on line 1): the default column. Other failures do not
+     * depend on the column choice, or name the z_m column the user meant. */
+    if (st == TM_EINVAL && !zcol)
         st = tm_profile_read_csv(path, xcol, NULL, dx, &z, &n, &dxo, &err);
-    if (st != TM_OK) {
-        cli_error(CMD, "%s", err.message);
-        return st == TM_ENOMEM ? TM_EXIT_FAIL : TM_EXIT_USAGE;
-    }
+    if (st != TM_OK)
+        return report_lib_error(CMD, st, &err, NULL);
     /* the fit cannot go above the profile's Nyquist frequency */
     if (band.n2 > 0.5 / dxo)
         band.n2 = 0.5 / dxo;
@@ -124,7 +125,7 @@ int cmd_classify(int argc, char **argv)
     if (st != TM_OK) {
         cli_error(CMD, "%s: %s", path, err.message);
         free(z);
-        return st == TM_ENOMEM ? TM_EXIT_FAIL : TM_EXIT_USAGE;
+        return report_exit(st);
     }
     if (json) {
         cJSON *o = cJSON_CreateObject();

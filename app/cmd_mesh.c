@@ -6,7 +6,9 @@
  * tm_field_generate; x = u from 0 along the road, v lateral with v_right = -(ny-1) dy / 2),
  * meshed by greedy Delaunay insertion (or the edge-collapse alternative), measured at every
  * node, checked (CGAL validity, manifold disc, self-intersections) and written atomically.
- * Bad input: one message on stderr, exit 2, and no file is created or truncated.
+ * Bad input: one message on stderr, exit 2, and no file is created or truncated (the output
+ * path is checked before any work). --max-memory bounds the field generation and then the
+ * grid plus the TIN (tm_mesh_create_from_grid_limit). A failure of the machine is exit 1.
  */
 #include "cli.h"
 #include "report.h"
@@ -17,6 +19,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+
+#define STR2(x) #x
+#define STR(x) STR2(x)
 
 const char *const cli_help_mesh =
     "usage: terramc mesh [road options] [--max-error E] [-o FILE] [--json]\n"
@@ -32,8 +37,14 @@ const char *const cli_help_mesh =
     "  --width W            lateral width in m (default 4)\n"
     "  --dx D, --dy D       spacings in m (default 0.05; dy default dx; at most 1/(2*N2))\n"
     "  --seed S             random seed (default 1); same seed, same bytes\n"
-    "  --max-memory MiB     memory limit for the field generation (default 2048)\n"
-    "  --input FILE.crg     mesh this OpenCRG grid instead of generating a road\n"
+    "  --max-memory MiB     memory limit, in (0, 1e9] (default 2048), for the field (its\n"
+    "                       generation is refused before any work when it needs more) and\n"
+    "                       then for the grid plus the TIN: about " STR(TM_MESH_BYTES_PER_VERTEX) " bytes per TIN\n"
+    "                       vertex and " STR(TM_MESH_BYTES_PER_NODE) " per grid node (edge collapse: " STR(TM_MESH_COLLAPSE_BYTES_PER_NODE) " per\n"
+    "                       node from the start); the build stops with a message when the\n"
+    "                       next insertion would pass the limit\n"
+    "  --input FILE.crg     mesh this OpenCRG grid instead of generating a road (a regular\n"
+    "                       file of at most 1 GiB)\n"
     "mesh:\n"
     "  --max-error E        vertical tolerance in m, > 0 (default 0.001)\n"
     "  --algorithm A        greedy (Delaunay insertion, default) | collapse (edge\n"
@@ -175,12 +186,6 @@ static int parse_args(int argc, char **argv, mesh_args *a)
     return 0;
 }
 
-/* Samples covering [0, len] at step d. */
-static size_t samples_for(double len, double d)
-{
-    return (size_t)floor(len / d + 1e-9) + 1;
-}
-
 static double now(void)
 {
     struct timespec t;
@@ -188,19 +193,21 @@ static double now(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-/* The grid to mesh: read from --input or generated. *z or *crg owns the heights. */
+/* The grid to mesh: read from --input or generated. *z or *crg owns the heights. Returns
+ * the exit status (after the message when not 0). */
 static int make_grid(const mesh_args *a, tm_grid *g, double **z, tm_crg **crg)
 {
     tm_error err;
     if (a->input) {
-        if (tm_crg_read(a->input, crg, &err) != TM_OK) {
-            cli_error(CMD, "%s", err.message);
-            return TM_EXIT_USAGE;
-        }
+        tm_status st = tm_crg_read(a->input, crg, &err);
+        if (st != TM_OK)
+            return report_lib_error(CMD, st, &err, NULL);
         *g = *tm_crg_grid(*crg);
         return TM_EXIT_OK;
     }
-    size_t nx = samples_for(a->length, a->dx), ny = samples_for(a->width, a->dy);
+    size_t nx = 0, ny = 0;
+    if (report_samples_2d(CMD, a->length, a->dx, a->width, a->dy, a->max_mib * 1048576.0, &nx, &ny))
+        return TM_EXIT_USAGE;
     if (nx < 2 || ny < 2) {
         cli_error(CMD, "--length %g m x --width %g m at dx = %g m, dy = %g m gives %zu x %zu "
                        "samples: a mesh needs at least 2 x 2 (length >= dx, width >= dy)",
@@ -209,10 +216,8 @@ static int make_grid(const mesh_args *a, tm_grid *g, double **z, tm_crg **crg)
     }
     tm_field_plan *plan = NULL;
     tm_status st = tm_field_plan_create(&a->spec, nx, ny, a->dx, a->dy, &plan, &err);
-    if (st != TM_OK) {
-        cli_error(CMD, "%s", err.message);
-        return st == TM_ENOMEM ? TM_EXIT_FAIL : TM_EXIT_USAGE;
-    }
+    if (st != TM_OK)
+        return report_lib_error(CMD, st, &err, "--max-memory MiB");
     *z = malloc(nx * ny * sizeof **z);
     if (!*z) {
         tm_field_plan_free(plan);
@@ -266,13 +271,15 @@ int cmd_mesh(int argc, char **argv)
         return TM_EXIT_USAGE;
     tm_error err;
     if (a.out) {
-        /* the format and a writable directory before any work (tm_mesh_write is atomic) */
-        tm_atomic_file probe;
-        if (tm_mesh_check_path(a.out, &err) != TM_OK || tm_atomic_open(&probe, a.out, &err) != TM_OK) {
+        /* the format and a usable path before any work (tm_mesh_write is atomic) */
+        if (tm_mesh_check_path(a.out, &err) != TM_OK) {
             cli_error(CMD, "%s", err.message);
             return TM_EXIT_USAGE;
         }
-        tm_atomic_abort(&probe);
+        const char *paths[1] = {a.out};
+        static const char *const opts[1] = {"-o"};
+        if (report_check_outputs(CMD, paths, opts, 1, &rc))
+            return rc;
     }
     tm_grid g;
     double *z = NULL;
@@ -281,8 +288,20 @@ int cmd_mesh(int argc, char **argv)
     rc = make_grid(&a, &g, &z, &crg);
     if (rc != TM_EXIT_OK)
         goto done;
+    /* --max-memory covers the grid and the TIN: the TIN gets what the grid leaves */
+    double limit = a.max_mib * 1048576.0, grid_bytes = (double)g.nx * (double)g.ny * 8.0;
+    if (!(grid_bytes < limit)) {
+        cli_error(CMD, "the %zu x %zu grid%s%s%s takes %.0f MiB, the whole memory limit of %.0f "
+                       "MiB, and leaves nothing for the TIN: raise the memory limit with "
+                       "--max-memory MiB", g.nx, g.ny, a.input ? " of '" : "",
+                  a.input ? a.input : "", a.input ? "'" : "", grid_bytes / 1048576.0,
+                  limit / 1048576.0);
+        rc = TM_EXIT_USAGE;
+        goto done;
+    }
     double t0 = now();
-    tm_status st = tm_mesh_create_from_grid_method(&g, a.max_error, a.method, &mesh, &err);
+    tm_status st = tm_mesh_create_from_grid_limit(&g, a.max_error, a.method,
+                                                  (size_t)(limit - grid_bytes), &mesh, &err);
     double seconds = now() - t0;
     tm_mesh_stats stats;
     tm_mesh_validity v;
@@ -291,8 +310,7 @@ int cmd_mesh(int argc, char **argv)
     if (st == TM_OK)
         st = tm_mesh_validate(mesh, &v, &err);
     if (st != TM_OK) {
-        cli_error(CMD, "%s", err.message);
-        rc = st == TM_EINVAL || st == TM_ELIMIT ? TM_EXIT_USAGE : TM_EXIT_FAIL;
+        rc = report_lib_error(CMD, st, &err, "--max-memory MiB");
         goto done;
     }
     if (!(stats.max_error <= a.max_error) || stats.uncovered_nodes || !v.surface_with_boundary ||
@@ -304,10 +322,15 @@ int cmd_mesh(int argc, char **argv)
         rc = TM_EXIT_FAIL;
         goto done;
     }
-    if (a.out && tm_mesh_write(mesh, a.out, &err) != TM_OK) {
-        cli_error(CMD, "%s", err.message);
-        rc = TM_EXIT_FAIL;
-        goto done;
+    if (a.out) {
+        st = tm_mesh_write(mesh, a.out, &err);
+        if (st != TM_OK) {
+            /* the path was checked before the work: what fails now is the machine (no space,
+             * an I/O error), whatever status the writer gives */
+            cli_error(CMD, "%s", err.message);
+            rc = TM_EXIT_FAIL;
+            goto done;
+        }
     }
     if (a.json) {
         print_json(&a, &stats, &v, seconds);

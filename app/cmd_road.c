@@ -8,13 +8,17 @@
  * Figures (output/, docs/figures.md): -o FILE.png draws the heightmap of a field or the
  * profile of a profile / two tracks, --psd-plot the spectrum against the ISO classes,
  * --png16 writes a field as a 16-bit PNG with a JSON sidecar.
- * Bad input: one message on stderr, exit 2, and no file is created or truncated (outputs
- * are written to temporary files that are renamed only when everything succeeded).
+ * Bad input: one message on stderr, exit 2, and no file is created or truncated: every
+ * output path is checked before any work (tm_atomic_check_path), outputs are written to
+ * temporary files, and all are renamed together only when everything succeeded
+ * (tm_atomic_commit_all). A failure of the machine (no space, I/O error, out of memory) is
+ * exit 1, with the system's reason, and writes nothing either.
  */
 #include "cli.h"
 #include "report.h"
 #include "terramc/output.h"
 
+#include <errno.h>
 #include <getopt.h>
 #include <math.h>
 #include <stdio.h>
@@ -45,7 +49,8 @@ const char *const cli_help_road =
     "  --jitter           random frequency inside each cell (direct sum)\n"
     "  --method M         auto | direct | fft (default auto: fft when possible)\n"
     "  --seed S           random seed (default 1); same seed, same bytes\n"
-    "  --max-memory MiB   memory limit for the generation (default 2048)\n"
+    "  --max-memory MiB   memory limit for the generation, in (0, 1e9] (default 2048): a\n"
+    "                     road that needs more is refused before any work\n"
     "output:\n"
     "  -o FILE            .csv for a profile (x_m,z_m) or tracks (x_m,z_left_m,z_right_m),\n"
     "                     .crg for a 2-D field (OpenCRG text); with --speed, t_s replaces x_m;\n"
@@ -58,6 +63,8 @@ const char *const cli_help_road =
     "  --json             one JSON object on stdout: gd0_target, gd0_fit, waviness_fit,\n"
     "                     class_fit, error_pct, rms_m, rms_target_m, iri_m_per_km, samples, seed\n"
     "  --quiet            no progress on stderr\n"
+    "All outputs are written to temporary files and renamed together when everything\n"
+    "succeeded: bad input (exit status 2) or a failure (exit status 1) writes none of them.\n"
     "\n"
     "example: terramc road --class B --length 400 --dx 0.05 --seed 7 -o road.csv --json\n";
 
@@ -321,12 +328,6 @@ static int parse_args(int argc, char **argv, road_args *a)
     return 0;
 }
 
-/* Samples covering [0, len] at step d. */
-static size_t samples_for(double len, double d)
-{
-    return (size_t)floor(len / d + 1e-9) + 1;
-}
-
 /* A figure path must end in .png; -1 after printing a message. */
 static int check_png(const char *path, const char *opt)
 {
@@ -475,9 +476,30 @@ int cmd_road(int argc, char **argv)
         }
     }
 
-    size_t nx = samples_for(a.length, a.dx);
-    size_t ny = product == FIELD ? samples_for(a.width, a.dy) : 1;
+    /* every output path usable, and no two the same, before any work */
+    enum { OUT_O, OUT_PSD, OUT_PSD_PLOT, OUT_PNG16, OUT_SIDECAR, NOUT };
+    const char *paths[NOUT] = {a.out, a.psd, a.psd_plot, a.png16, NULL};
+    static const char *const opts[NOUT] = {"-o", "--psd", "--psd-plot", "--png16", "--png16 sidecar"};
+    char sidecar[4096] = "";
     tm_error err;
+    if (a.png16) {
+        if (tm_heightmap16_sidecar_path(a.png16, sidecar, sizeof sidecar, &err) != TM_OK) {
+            cli_error(CMD, "--png16: %s", err.message);
+            return TM_EXIT_USAGE;
+        }
+        paths[OUT_SIDECAR] = sidecar;
+    }
+    int rc = TM_EXIT_FAIL;
+    if (report_check_outputs(CMD, paths, opts, NOUT, &rc))
+        return rc;
+
+    /* the sample counts in double first: a length or spacing far off gives a count no
+     * size_t holds */
+    size_t nx = 0, ny = 1;
+    double mem = a.max_mib * 1048576.0;
+    if (product == FIELD ? report_samples_2d(CMD, a.length, a.dx, a.width, a.dy, mem, &nx, &ny)
+                         : report_samples(CMD, "--length", a.length, "--dx", a.dx, mem, &nx))
+        return TM_EXIT_USAGE;
     tm_status st;
     tm_road_plan *plan = NULL;
     tm_field_plan *fplan = NULL;
@@ -485,33 +507,21 @@ int cmd_road(int argc, char **argv)
         st = tm_field_plan_create(&a.spec, nx, ny, a.dx, a.dy, &fplan, &err);
     else
         st = tm_road_plan_create(&a.spec, nx, a.dx, &plan, &err);
-    if (st != TM_OK) {
-        cli_error(CMD, "%s", err.message);
-        return st == TM_ENOMEM ? TM_EXIT_FAIL : TM_EXIT_USAGE;
-    }
-    /* Open every output before the work, so an unwritable path costs nothing and a later
-     * failure leaves no partial output. */
-    enum { OUT_O, OUT_PSD, OUT_PSD_PLOT, OUT_PNG16, OUT_SIDECAR, NOUT };
+    if (st != TM_OK)
+        return report_lib_error(CMD, st, &err, "--max-memory MiB");
+    /* Open every output before the work; all are committed together at the end, so a later
+     * failure leaves no partial output. The paths were checked above: a failure here is one
+     * of the machine. */
     tm_atomic_file out[NOUT];
-    int have[NOUT] = {0}, rc = TM_EXIT_FAIL;
-    char sidecar[4096] = "";
-    const char *paths[NOUT] = {a.out, a.psd, a.psd_plot, a.png16, NULL};
+    memset(out, 0, sizeof out);
+    int have[NOUT] = {0};
     double *z = NULL, *zr = NULL, *freq = NULL, *psd = NULL, *left = NULL;
     cJSON *json = NULL;
-    if (a.png16) {
-        if (tm_heightmap16_sidecar_path(a.png16, sidecar, sizeof sidecar, &err) != TM_OK) {
-            cli_error(CMD, "--png16: %s", err.message);
-            rc = TM_EXIT_USAGE;
-            goto done;
-        }
-        paths[OUT_SIDECAR] = sidecar;
-    }
     for (int k = 0; k < NOUT; k++) {
         if (!paths[k])
             continue;
         if (tm_atomic_open(&out[k], paths[k], &err) != TM_OK) {
             cli_error(CMD, "%s", err.message);
-            rc = TM_EXIT_USAGE;
             goto done;
         }
         have[k] = 1;
@@ -597,10 +607,9 @@ int cmd_road(int argc, char **argv)
                      TM_VERSION_STRING, tm_iso8608_classify(a.spec.gd0), a.spec.gd0, a.spec.n0,
                      a.spec.waviness, a.spec.n1, a.spec.n2, (unsigned long long)a.seed, nx, ny,
                      a.dx, a.dy);
-            tm_atomic_abort(&out[OUT_O]); /* tm_crg_write does its own atomic write */
-            have[OUT_O] = 0;
-            if (tm_crg_write(a.out, &grid, comment, &err) != TM_OK) {
+            if (tm_crg_write_fp(f, a.out, &grid, comment, &err) != TM_OK) {
                 cli_error(CMD, "%s", err.message);
+                rc = report_exit(err.status);
                 goto done;
             }
         } else {
@@ -619,7 +628,8 @@ int cmd_road(int argc, char **argv)
         }
     }
     if (have[OUT_PSD] && report_write_psd(out[OUT_PSD].fp, freq, psd, nb, &a.spec, a.speed) != 0) {
-        cli_error(CMD, "cannot write '%s'", a.psd);
+        int e = errno;
+        cli_error(CMD, "cannot write '%s': %s", a.psd, strerror(e ? e : EIO));
         goto done;
     }
     const char *verified = product == PROFILE ? "profile" : product == TRACKS || a.spec.gauge > 0.0
@@ -631,14 +641,12 @@ int cmd_road(int argc, char **argv)
         cli_error(CMD, "--png16 '%s': %s", a.png16, err.message);
         goto done;
     }
-    for (int k = 0; k < NOUT; k++) {
-        if (!have[k])
-            continue;
+    /* all outputs or none */
+    for (int k = 0; k < NOUT; k++)
         have[k] = 0;
-        if (tm_atomic_commit(&out[k], &err) != TM_OK) {
-            cli_error(CMD, "%s", err.message);
-            goto done;
-        }
+    if (tm_atomic_commit_all(out, NOUT, &err) != TM_OK) {
+        cli_error(CMD, "%s", err.message);
+        goto done;
     }
 
     if (a.json) {

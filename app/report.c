@@ -1,12 +1,17 @@
 /*
  * report.c — the verification report of a profile as JSON and as text, and the PSD CSV,
- * shared by `terramc road` and `terramc classify`.
+ * shared by `terramc road` and `terramc classify`; the sample-count, output-path and
+ * exit-status rules shared by `road`, `mesh` and `classify`.
  */
 #include "report.h"
+#include "cli.h"
 
+#include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 /* NaN and infinities are not JSON numbers: write null instead. */
 static void add_num(cJSON *o, const char *key, double v)
@@ -74,6 +79,7 @@ int report_write_psd(FILE *fp, const double *freq, const double *psd, size_t nb,
                      const tm_road_spec *target, double speed)
 {
     int time_domain = speed > 0.0;
+    errno = 0;
     if (time_domain)
         fprintf(fp, "f_hz,gq_estimated_m2_per_hz,gq_target_m2_per_hz\n");
     else
@@ -87,4 +93,118 @@ int report_write_psd(FILE *fp, const double *freq, const double *psd, size_t nb,
             fprintf(fp, "%.10g,%.10g,%.10g\n", n, psd[k], t);
     }
     return ferror(fp) ? -1 : 0;
+}
+
+int report_exit(tm_status st)
+{
+    switch (st) {
+    case TM_OK:
+        return TM_EXIT_OK;
+    case TM_EINVAL:
+    case TM_EFORMAT:
+    case TM_ELIMIT:
+        return TM_EXIT_USAGE;
+    default:
+        return TM_EXIT_FAIL;
+    }
+}
+
+int report_lib_error(const char *cmd, tm_status st, const tm_error *err, const char *opt)
+{
+    static const char tail[] = "raise the memory limit";
+    size_t n = strlen(err->message), t = sizeof tail - 1;
+    if (st == TM_ELIMIT && opt && n >= t && !strcmp(err->message + n - t, tail))
+        cli_error(cmd, "%s with %s", err->message, opt);
+    else
+        cli_error(cmd, "%s", err->message);
+    return report_exit(st);
+}
+
+static double count_for(double len, double d)
+{
+    return floor(len / d + 1e-9) + 1.0;
+}
+
+int report_samples(const char *cmd, const char *len_opt, double len, const char *d_opt, double d,
+                   double mem_bytes, size_t *n)
+{
+    double count = count_for(len, d), bytes = count * 8.0;
+    if (!(bytes <= mem_bytes)) {
+        cli_error(cmd, "%s %g m at %s %g m gives %.6g samples, which need at least %.6g MiB "
+                       "(8 bytes each), over the memory limit of %.6g MiB: shorten it, coarsen "
+                       "%s, or raise the memory limit with --max-memory MiB",
+                  len_opt, len, d_opt, d, count, bytes / 1048576.0, mem_bytes / 1048576.0, d_opt);
+        return -1;
+    }
+    /* count <= mem_bytes / 8 <= 1.4e14 (--max-memory <= 1e9 MiB): exact in a double and in a
+     * size_t */
+    *n = (size_t)count;
+    return 0;
+}
+
+int report_samples_2d(const char *cmd, double len, double dx, double width, double dy,
+                      double mem_bytes, size_t *nx, size_t *ny)
+{
+    double cx = count_for(len, dx), cy = count_for(width, dy), bytes = cx * cy * 8.0;
+    if (!(bytes <= mem_bytes)) {
+        cli_error(cmd, "--length %g m x --width %g m at --dx %g m, --dy %g m gives %.6g x %.6g "
+                       "samples, which need at least %.6g MiB (8 bytes each), over the memory "
+                       "limit of %.6g MiB: reduce the size, coarsen --dx/--dy, or raise the "
+                       "memory limit with --max-memory MiB",
+                  len, width, dx, dy, cx, cy, bytes / 1048576.0, mem_bytes / 1048576.0);
+        return -1;
+    }
+    *nx = (size_t)cx;
+    *ny = (size_t)cy;
+    return 0;
+}
+
+/* "dir/base" with dir resolved (the file itself need not exist), into buf; 0 on failure. */
+static int resolved(const char *path, char *buf, size_t len)
+{
+    const char *slash = strrchr(path, '/');
+    char dir[PATH_MAX];
+    if (!slash)
+        snprintf(dir, sizeof dir, ".");
+    else if (slash == path)
+        snprintf(dir, sizeof dir, "/");
+    else
+        snprintf(dir, sizeof dir, "%.*s", (int)(slash - path), path);
+    char real[PATH_MAX];
+    if (!realpath(dir, real))
+        return 0;
+    int k = snprintf(buf, len, "%s/%s", real, slash ? slash + 1 : path);
+    return k > 0 && (size_t)k < len;
+}
+
+int report_check_outputs(const char *cmd, const char *const *paths, const char *const *opts,
+                         size_t n, int *rc)
+{
+    tm_error err;
+    for (size_t k = 0; k < n; k++) {
+        if (!paths[k])
+            continue;
+        tm_status st = tm_atomic_check_path(paths[k], &err);
+        if (st != TM_OK) {
+            cli_error(cmd, "%s: %s", opts[k], err.message);
+            *rc = report_exit(st);
+            return -1;
+        }
+    }
+    for (size_t a = 0; a < n; a++)
+        for (size_t b = a + 1; b < n; b++) {
+            char ra[PATH_MAX + 256], rb[PATH_MAX + 256];
+            if (!paths[a] || !paths[b])
+                continue;
+            int same = !strcmp(paths[a], paths[b]) ||
+                       (resolved(paths[a], ra, sizeof ra) && resolved(paths[b], rb, sizeof rb) &&
+                        !strcmp(ra, rb));
+            if (same) {
+                cli_error(cmd, "%s '%s' and %s '%s' name the same file; give each output its own "
+                               "name", opts[a], paths[a], opts[b], paths[b]);
+                *rc = TM_EXIT_USAGE;
+                return -1;
+            }
+        }
+    return 0;
 }

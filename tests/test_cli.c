@@ -1,7 +1,8 @@
 /*
  * test_cli.c — the terramc command line: help and version, JSON output, the classify round
- * trip, OpenCRG export, and every bad-input case of issue #2 (one message naming the value,
- * exit status 2, no output file created or truncated).
+ * trip, OpenCRG export. The bad-input cases of issue #2 (one message naming the value, exit
+ * status 2, no output file created or truncated) live in the catalogue:
+ * tests/badinput/road.cases and classify.cases (tests/test_badinput.c).
  */
 #include "testutil.h"
 
@@ -163,100 +164,6 @@ static void test_tracks_time_and_field(void **state)
     assert_int_equal(run(cmd), 0);
 }
 
-/* One bad input: exit 2, a message on stderr containing needle, the output untouched. */
-static void bad(const char *args, const char *needle)
-{
-    char target[512], cmd[2048];
-    snprintf(target, sizeof target, "%s/keep.csv", dir);
-    FILE *f = fopen(target, "w");
-    fputs("sentinel\n", f);
-    fclose(f);
-    snprintf(cmd, sizeof cmd, args, target);
-    int rc = run(cmd);
-    char *err = read_in_dir("err.txt");
-    if (rc != 2)
-        fail_msg("'%s': exit %d (expected 2); stderr: %s", cmd, rc, err);
-    if (!strstr(err, needle))
-        fail_msg("'%s': stderr '%s' lacks '%s'", cmd, err, needle);
-    /* exactly one line */
-    char *nl = strchr(err, '\n');
-    assert_true(nl && nl[1] == '\0');
-    free(err);
-    char *kept = tu_slurp(target);
-    assert_string_equal(kept, "sentinel\n");
-    free(kept);
-    /* no other output and no temporary file left behind */
-    assert_int_equal(tu_system("ls -A '%s' | grep -q '^\\.keep'", dir), 1);
-    assert_int_equal(tu_system("ls -A '%s' | grep -q '^keep.csv.'", dir), 1);
-}
-
-static void test_bad_input(void **state)
-{
-    (void)state;
-    bad("road --class Z -o %s", "'Z'");
-    bad("road --class Z -o %s", "A B C D E F G H");
-    bad("road --gd0 0 -o %s", "--gd0 0");
-    bad("road --gd0 -1e-6 -o %s", "> 0");
-    bad("road --gd0 nan -o %s", "not a finite number");
-    bad("road --waviness 0 -o %s", "(0, 10]");
-    bad("road --waviness -2 -o %s", "w = -2");
-    bad("road --band 0:2.83 -o %s", "n1 = 0");
-    bad("road --band 2.83:0.011 -o %s", "n2 = 0.011");
-    bad("road --band 1 -o %s", "N1:N2");
-    bad("road --length 0 -o %s", "--length 0");
-    bad("road --length -5 -o %s", "> 0 m");
-    bad("road --dx 0 -o %s", "--dx 0");
-    bad("road --width 0 -o %s", "--width 0");
-    bad("road --width 4 --dy -1 -o %s", "--dy -1");
-    bad("road --dx 0.2 -o %s", "largest valid dx");
-    bad("road --dx 0.2 -o %s", "0.176678");
-    bad("road --width 4 --dy 0.3 -o %s.crg", "largest valid dy");
-    bad("road --length 100000 --width 100000 --dx 0.01 -o %s.crg", "--max-memory");
-    bad("road --length 100000 --width 100000 --dx 0.01 -o %s.crg", "MiB");
-    bad("road --cells x -o %s", "'x'");
-    bad("road --spacing weird -o %s", "uniform or log");
-    bad("road --method slow -o %s", "auto, direct or fft");
-    bad("road --method fft --jitter -o %s", "jitter");
-    bad("road --speed 0 -o %s", "--speed 0");
-    bad("road --seed -3 -o %s", "--seed");
-    bad("road --bogus -o %s", "--bogus");
-    bad("road -o %s extra", "extra");
-    bad("road -o %s.svg", ".csv");
-    bad("road --width 4 -o %s", "--gauge");
-    bad("road --class B --gd0 1e-5 -o %s", "not both");
-    bad("road -o /nonexistent/dir/x.csv --psd %s", "/nonexistent/dir/x.csv");
-    bad("road --psd /nonexistent/dir/p.csv -o %s", "/nonexistent/dir/p.csv");
-    bad("classify %s", "line");
-    bad("classify /nonexistent.csv --json", "/nonexistent.csv");
-    bad("classify --dx -1 %s", "--dx -1");
-    bad("classify --frob %s", "--frob");
-}
-
-/* Malformed CSV for classify: irregular spacing, a bad number, too few rows. */
-static void test_classify_malformed(void **state)
-{
-    (void)state;
-    char p[512];
-    snprintf(p, sizeof p, "%s/m.csv", dir);
-    FILE *f = fopen(p, "w");
-    fputs("x_m,z_m\n0,0\n0.05,0.001\n0.2,0.002\n0.25,0.0\n", f);
-    fclose(f);
-    char cmd[1024];
-    snprintf(cmd, sizeof cmd, "classify '%s'", p);
-    assert_int_equal(run(cmd), 2);
-    char *err = read_in_dir("err.txt");
-    assert_non_null(strstr(err, "line"));
-    free(err);
-    f = fopen(p, "w");
-    fputs("x_m,z_m\n0,0\n0.05,abc\n", f);
-    fclose(f);
-    assert_int_equal(run(cmd), 2);
-    f = fopen(p, "w");
-    fputs("x_m,z_m\n", f);
-    fclose(f);
-    assert_int_equal(run(cmd), 2);
-}
-
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -264,8 +171,6 @@ int main(void)
         cmocka_unit_test(test_road_json_keys),
         cmocka_unit_test(test_classify_round_trip),
         cmocka_unit_test(test_tracks_time_and_field),
-        cmocka_unit_test(test_bad_input),
-        cmocka_unit_test(test_classify_malformed),
     };
     return cmocka_run_group_tests_name("command line", tests, setup, teardown);
 }
