@@ -106,7 +106,10 @@ double tm_road_time_psd(const tm_road_spec *spec, double speed, double f_hz);
  *  safe to share between threads. */
 typedef struct tm_road_plan tm_road_plan;
 
-/** Build a plan for profiles of n samples at spacing dx [m]. */
+/** Build a plan for profiles of n samples at spacing dx [m]. TM_ELIMIT when the plan and one
+ *  generation would need more than spec->mem_limit bytes — checked from n alone before any
+ *  FFT size is looked for, so an absurd n returns at once; the message ends "raise the
+ *  memory limit" and names no command-line option (a command appends its own). */
 tm_status tm_road_plan_create(const tm_road_spec *spec, size_t n, double dx,
                               tm_road_plan **plan, tm_error *err);
 void tm_road_plan_free(tm_road_plan *plan);
@@ -155,7 +158,8 @@ double tm_isotropic_coherence(double waviness, double gauge, double n);
  *  creation and safe to share between threads. */
 typedef struct tm_field_plan tm_field_plan;
 
-/** Plan an nx x ny field at spacings dx, dy [m] (x along the road). */
+/** Plan an nx x ny field at spacings dx, dy [m] (x along the road). TM_ELIMIT over
+ *  spec->mem_limit as for tm_road_plan_create (checked from nx, ny first). */
 tm_status tm_field_plan_create(const tm_road_spec *spec, size_t nx, size_t ny, double dx,
                                double dy, tm_field_plan **plan, tm_error *err);
 void tm_field_plan_free(tm_field_plan *plan);
