@@ -758,6 +758,64 @@ static void test_crg_read_malformed(void **state)
     rm_dir(dir);
 }
 
+/* Outputs committed together (tm_atomic_commit_all, issue #16): when a rename fails (here the
+ * third target became a directory after it was opened), the files renamed before it are put
+ * back — the replaced one with its old contents, the new one removed — and no temporary is
+ * left; when all succeed, all are there. tm_crg_write_fp writes the same bytes as
+ * tm_crg_write; tm_atomic_check_path refuses unusable paths as bad input. */
+static void test_atomic_commit_all(void **state)
+{
+    (void)state;
+    char dir[64], a[128], b[128], c[128], one[128];
+    tu_tmpdir(dir, sizeof dir);
+    snprintf(a, sizeof a, "%s/a.crg", dir);
+    snprintf(b, sizeof b, "%s/b.txt", dir);
+    snprintf(c, sizeof c, "%s/c.txt", dir);
+    snprintf(one, sizeof one, "%s/one.crg", dir);
+    double z[RNX * RNY];
+    tm_grid g;
+    make_test_grid(z, &g);
+    tm_error err;
+    write_text(a, "old a\n");
+    tm_atomic_file f[3];
+    assert_int_equal(tm_atomic_open(&f[0], a, &err), TM_OK);
+    assert_int_equal(tm_atomic_open(&f[1], b, &err), TM_OK);
+    assert_int_equal(tm_atomic_open(&f[2], c, &err), TM_OK);
+    assert_int_equal(tm_crg_write_fp(f[0].fp, a, &g, "together", &err), TM_OK);
+    fputs("new b\n", f[1].fp);
+    fputs("new c\n", f[2].fp);
+    assert_int_equal(mkdir(c, 0700), 0);
+    assert_int_equal(tm_atomic_commit_all(f, 3, &err), TM_EIO);
+    assert_non_null(strstr(err.message, "c.txt"));
+    char *back = tu_slurp(a);
+    assert_string_equal(back, "old a\n");
+    free(back);
+    assert_false(tu_exists(b));
+    assert_int_equal(dir_entries(dir), 2); /* a.crg and the directory c.txt: no temporaries */
+    /* the path check says why before any work */
+    assert_int_equal(tm_atomic_check_path(c, &err), TM_EINVAL);
+    assert_non_null(strstr(err.message, "is a directory"));
+    assert_int_equal(tm_atomic_check_path("/nonexistent/dir/x.crg", &err), TM_EINVAL);
+    assert_int_equal(tm_atomic_check_path(a, &err), TM_OK);
+    assert_int_equal(dir_entries(dir), 2);
+    rmdir(c);
+    /* all succeed: all there, the stream version byte for byte the file version */
+    assert_int_equal(tm_atomic_open(&f[0], a, &err), TM_OK);
+    assert_int_equal(tm_atomic_open(&f[1], b, &err), TM_OK);
+    assert_int_equal(tm_crg_write_fp(f[0].fp, a, &g, "together", &err), TM_OK);
+    fputs("new b\n", f[1].fp);
+    assert_int_equal(tm_atomic_commit_all(f, 2, &err), TM_OK);
+    assert_int_equal(tm_crg_write(one, &g, "together", &err), TM_OK);
+    char *x = tu_slurp(a), *y = tu_slurp(one), *t = tu_slurp(b);
+    assert_string_equal(x, y);
+    assert_string_equal(t, "new b\n");
+    free(x);
+    free(y);
+    free(t);
+    assert_int_equal(dir_entries(dir), 3);
+    rm_dir(dir);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -773,6 +831,7 @@ int main(void)
         cmocka_unit_test(test_crg_failed_write_keeps_old_file),
         cmocka_unit_test(test_crg_read_valid_variants),
         cmocka_unit_test(test_crg_read_malformed),
+        cmocka_unit_test(test_atomic_commit_all),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
