@@ -206,7 +206,7 @@ void tm_wilson_interval(uint64_t k, uint64_t n, double conf, double *lo, double 
 
 /* ---------------------------------------------------------------- study.h */
 typedef struct tm_vstudy_options {
-    int64_t trials; int threads; int seed_set; uint64_t seed; const char *out_dir; int resume;
+    int64_t trials; int threads; int seed_set; uint64_t seed; const char *out_dir; int resume; int force;
     double target_ci; int quiet; FILE *progress_stream; ...;
 } tm_vstudy_options;
 void tm_vstudy_options_init(tm_vstudy_options *opts);

@@ -100,8 +100,8 @@ tm_status tm_field_plan_create(const tm_road_spec *spec, size_t nx, size_t ny, d
                        + (double)nx * (double)ny * 16.0;
     if (floor_bytes > lim)
         return tm_error_set(err, TM_ELIMIT,
-                            "a %zu x %zu field needs more than %.0f MiB, over the memory limit "
-                            "of %.0f MiB: reduce the size, coarsen dx/dy, or raise the memory "
+                            "a %zu x %zu field needs more than %.6g MiB, over the memory limit "
+                            "of %.6g MiB: reduce the size, coarsen dx/dy, or raise the memory "
                             "limit", nx, ny, floor_bytes / 1048576.0, lim / 1048576.0);
     size_t Mx = tm__fft_size(nx), My = tm__fft_size(ny);
     if (Mx == 0 || My == 0)
@@ -112,8 +112,8 @@ tm_status tm_field_plan_create(const tm_road_spec *spec, size_t nx, size_t ny, d
                  + (double)nx * (double)ny * 8.0;
     if (bytes > lim)
         return tm_error_set(err, TM_ELIMIT,
-                            "a %zu x %zu field (FFT grid %zu x %zu) needs about %.0f MiB, over "
-                            "the memory limit of %.0f MiB: reduce the size, coarsen dx/dy, or "
+                            "a %zu x %zu field (FFT grid %zu x %zu) needs about %.6g MiB, over "
+                            "the memory limit of %.6g MiB: reduce the size, coarsen dx/dy, or "
                             "raise the memory limit",
                             nx, ny, Mx, My, bytes / 1048576.0, lim / 1048576.0);
     if (Mx > (size_t)1 << 30 || My > (size_t)1 << 30)
@@ -246,7 +246,7 @@ tm_status tm_field_work_create(const tm_field_plan *p, tm_field_work **out, tm_e
     w->y = fftw_malloc(p->Mx * p->My * sizeof *w->y);
     if (!w->X || !w->y) {
         tm_field_work_free(w);
-        return tm_error_set(err, TM_ENOMEM, "out of memory for a %zu x %zu FFT (%.0f MiB)", p->Mx,
+        return tm_error_set(err, TM_ENOMEM, "out of memory for a %zu x %zu FFT (%.6g MiB)", p->Mx,
                             p->My, (double)tm_field_plan_work_bytes(p) / 1048576.0);
     }
     *out = w;

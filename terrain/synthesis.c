@@ -247,8 +247,8 @@ tm_status tm_road_plan_create(const tm_road_spec *spec, size_t n, double dx,
     double floor_bytes = (double)n * 8.0 * 3.0 + (double)n * 24.0;
     if (floor_bytes > lim)
         return tm_error_set(err, TM_ELIMIT,
-                            "a profile of %zu samples needs more than %.0f MiB, over the memory "
-                            "limit of %.0f MiB: shorten it, coarsen dx, or raise the memory limit",
+                            "a profile of %zu samples needs more than %.6g MiB, over the memory "
+                            "limit of %.6g MiB: shorten it, coarsen dx, or raise the memory limit",
                             n, floor_bytes / 1048576.0, lim / 1048576.0);
     size_t M_est = tm__fft_size(n);
     if (M_est == 0)
@@ -261,8 +261,8 @@ tm_status tm_road_plan_create(const tm_road_spec *spec, size_t n, double dx,
     double bytes = (double)n * 8.0 * 3.0 + m_est * 64.0 + (double)M_est * 24.0;
     if (bytes > lim)
         return tm_error_set(err, TM_ELIMIT,
-                            "a profile of %zu samples needs about %.0f MiB, over the memory "
-                            "limit of %.0f MiB: shorten it, coarsen dx, or raise the memory limit",
+                            "a profile of %zu samples needs about %.6g MiB, over the memory "
+                            "limit of %.6g MiB: shorten it, coarsen dx, or raise the memory limit",
                             n, bytes / 1048576.0, lim / 1048576.0);
 
     tm_road_plan *p = calloc(1, sizeof *p);

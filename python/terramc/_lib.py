@@ -104,10 +104,19 @@ def new_error():
     return ffi.new("tm_error *")
 
 
-def check(status, err=None):
-    """Raise the exception of status (with err's message) unless it is TM_OK."""
+_MEMORY_TAIL = "raise the memory limit"
+
+
+def check(status, err=None, limit_hint=None):
+    """Raise the exception of status (with err's message) unless it is TM_OK.
+
+    limit_hint: the keyword that sets the memory limit of the call (e.g. "max_memory (MiB)").
+    The library's memory-limit messages end in "raise the memory limit" and name no option;
+    the CLI appends "with --max-memory MiB", the package appends "with " + limit_hint."""
     if status != lib.TM_OK:
         msg = ffi.string(err.message).decode("utf-8", "replace") if err is not None else ""
+        if limit_hint and status == lib.TM_ELIMIT and msg.endswith(_MEMORY_TAIL):
+            msg += " with " + limit_hint
         raise error_for(status, msg)
 
 

@@ -54,6 +54,10 @@ def _positive(name, v, what, unit):
     return v
 
 
+# what a memory-limit message of the library is completed with (the CLI says --max-memory MiB)
+MAX_MEMORY_HINT = "max_memory (MiB)"
+
+
 def _make_spec(cls, gd0, waviness, band, cells, spacing, jitter, method, max_memory, gauge=0.0):
     spec = ffi.new("tm_road_spec *")
     lib.tm_road_spec_init(spec)
@@ -193,7 +197,7 @@ class Road:
     def __init__(self, spec, n, dx, seed, trial=0):
         err = new_error()
         pp = ffi.new("tm_road_plan **")
-        check(lib.tm_road_plan_create(spec, n, dx, pp, err), err)
+        check(lib.tm_road_plan_create(spec, n, dx, pp, err), err, MAX_MEMORY_HINT)
         self._spec = spec
         self._plan = ffi.gc(pp[0], lib.tm_road_plan_free)
         self._work = None
@@ -295,7 +299,7 @@ class Road:
         spec = _copy_spec(self._spec, gauge)
         err = new_error()
         pp = ffi.new("tm_road_plan **")
-        check(lib.tm_road_plan_create(spec, self.n, self.dx, pp, err), err)
+        check(lib.tm_road_plan_create(spec, self.n, self.dx, pp, err), err, MAX_MEMORY_HINT)
         plan = ffi.gc(pp[0], lib.tm_road_plan_free)
         left, right = np.empty(self.n), np.empty(self.n)
         check(lib.tm_road_generate_tracks(plan, ffi.NULL, self.seed, self.trial, dptr_w(left),
@@ -445,7 +449,7 @@ class Field:
         self._spec = spec
         err = new_error()
         pp = ffi.new("tm_field_plan **")
-        check(lib.tm_field_plan_create(spec, nx, ny, dx, dy, pp, err), err)
+        check(lib.tm_field_plan_create(spec, nx, ny, dx, dy, pp, err), err, MAX_MEMORY_HINT)
         plan = ffi.gc(pp[0], lib.tm_field_plan_free)
         self.z = np.empty((nx, ny), dtype=np.float64)
         check(lib.tm_field_generate(plan, ffi.NULL, self.seed, self.trial,

@@ -111,7 +111,7 @@ class Study:
     """A Monte Carlo study of seeded trials (tm_vstudy): a trial INI plus [study].
 
     Study(config, trials=None, threads=None, seed=None, out="study-out", set=None,
-          resume=False, target_ci=None)
+          resume=False, target_ci=None, force=False)
         config: INI path or dict of sections (as for terramc.trial);
         trials: number of trials [-] (default [study] trials, else 1000; with target_ci the
             limit);  threads: worker threads (0 = every core; default [study] threads, else
@@ -121,14 +121,19 @@ class Study:
         set: {"section.key": value} overrides (like --set; a value may be a distribution
             such as "normal(1.5, 0.05)");
         resume: finish the interrupted study in out (same configuration and seed);
+        force: replace a study already in out (only the files a study writes, as
+            `terramc run --force`); without resume or force a directory holding another
+            study's files is refused (InvalidArgument);
         target_ci: stop when the relative 95 % CI half-width of the primary metric is below
             this, in (0, 1).
     Bad input raises terramc.InvalidArgument with the message `terramc run` prints, and
     nothing is written. run() runs it; terramc.study() does both.
+    The output directory is locked (out/.terramc.lock, as during `terramc run`) from run()
+    until the study is released: close(), the end of a `with` block, or the object's deletion.
     """
 
     def __init__(self, config, trials=None, threads=None, seed=None, out="study-out", set=None,
-                 resume=False, target_ci=None):
+                 resume=False, target_ci=None, force=False):
         opts = ffi.new("tm_vstudy_options *")
         lib.tm_vstudy_options_init(opts)
         if trials is not None:
@@ -154,6 +159,7 @@ class Study:
         out_b = ffi.new("char[]", cstr(out))  # copied by tm_vstudy_create
         opts.out_dir = out_b
         opts.resume = 1 if resume else 0
+        opts.force = 1 if force else 0
         opts.quiet = 1
         opts.progress_stream = ffi.NULL
         cfg = load_config(config, set)
@@ -188,13 +194,52 @@ class Study:
         self._table = None
         self._replay = None
         self._replay_lock = threading.Lock()
+        self._closed = None
         self.trajectory_error = None
+
+    # ------------------------------------------------------------------ releasing
+    def close(self):
+        """Release the library's study now: the output directory is unlocked (another run may
+        use it). The outcome stays readable (summary, table, metric(), pass_rates,
+        failures); replay() and run() no longer work. Called by a `with` block's end."""
+        if getattr(self, "_vs", None) is None:  # closed, or __init__ refused its input
+            return
+        if self._result is not None:
+            self._closed = {"metric": {n: self.metric(n) for n in self.metric_names},
+                            "pass_rates": self.pass_rates, "failures": self.failures}
+            self.summary, self.table  # cached on first use
+        with self._replay_lock:
+            if self._replay is not None:
+                ffi.release(self._replay)
+                self._replay = None
+        ffi.release(self._vs)
+        self._vs = None
+
+    def __del__(self):
+        # the replay workspace before the study it was made from (attribute order is not)
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: the library objects go with the process
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    def _need_open(self):
+        if self._vs is None:
+            raise InvalidArgument("this study has been closed (close()): its outcome is kept, "
+                                  "replay and run are not available")
+        return self._vs
 
     # ------------------------------------------------------------------ running
     def cancel(self):
         """Stop the running study from another thread (tm_vstudy_cancel): running trials
         finish and are recorded, run() raises terramc.Cancelled, the directory resumes."""
-        lib.tm_vstudy_cancel(self._vs)
+        lib.tm_vstudy_cancel(self._need_open())
 
     def run(self, progress=None, trajectories=True, figures=False, fig_size=(1600, 1000)):
         """Run the study (once) and return self.
@@ -211,6 +256,7 @@ class Study:
         refused resume (InvalidArgument), an unwritable directory (FileError), ...
         A study that completed with failed trials is not an error: see .failed, .failures.
         """
+        self._need_open()
         if self._result is not None or self._state is not None:
             raise InvalidArgument("this study has been run already (a study runs once; "
                                   "create it again with resume=True to finish it)")
@@ -311,6 +357,8 @@ class Study:
         if name not in self.metric_names:
             raise InvalidArgument("metric '%s' is not one of this study's: %s"
                                   % (name, ", ".join(self.metric_names)))
+        if self._closed is not None:
+            return dict(self._closed["metric"][name])
         s = lib.tm_vstudy_metric_stats(self._vs, self.metric_names.index(name))
         return {"n": int(s.n), "mean": s.mean, "std": s.std, "min": s.min, "max": s.max,
                 "p05": s.p05, "p50": s.p50, "p95": s.p95, "ci95": [s.ci95_lo, s.ci95_hi],
@@ -320,6 +368,8 @@ class Study:
     def pass_rates(self):
         """{criterion text: dict pass, n, rate, wilson95 [lo, hi]} (Wilson 95 % interval)."""
         self._need_result()
+        if self._closed is not None:
+            return self._closed["pass_rates"]
         out = {}
         for k, text in enumerate(self.criteria):
             r = lib.tm_vstudy_criterion_rate(self._vs, k)
@@ -331,6 +381,8 @@ class Study:
     def failures(self):
         """[(trial, message)] of the failed trials, in trial order (failures.csv)."""
         self._need_result()
+        if self._closed is not None:
+            return list(self._closed["failures"])
         out = []
         t = ffi.new("uint64_t *")
         for k in range(lib.tm_vstudy_failure_count(self._vs)):
@@ -413,6 +465,7 @@ class Study:
 
     # ------------------------------------------------------------------ replays
     def _replay_ws(self):
+        self._need_open()
         if self._replay is None:
             err = new_error()
             pp = ffi.new("tm_vstudy_replay **")
@@ -459,11 +512,13 @@ class Study:
 
 
 def study(config, trials=None, threads=None, seed=None, *, out="study-out", set=None,
-          resume=False, target_ci=None, progress=None, trajectories=True, figures=False):
+          resume=False, target_ci=None, progress=None, trajectories=True, figures=False,
+          force=False):
     """Run a Monte Carlo study (`terramc run FILE.ini` as a function) and return the Study.
 
     config: INI path or dict with a [study] section; trials, threads, seed, out, set, resume,
-    target_ci: as Study(); progress, trajectories, figures: as Study.run().
+    target_ci, force: as Study(); progress, trajectories, figures: as Study.run(). out stays
+    locked until the returned Study is closed or deleted (Study.close()).
 
     The result: .summary (summary.json as a dict: mean, std, percentiles, 95 % CI per metric,
     pass rates with Wilson intervals -- the CLI's numbers bit for bit, for any thread count),
@@ -473,7 +528,7 @@ def study(config, trials=None, threads=None, seed=None, *, out="study-out", set=
     >>> s = terramc.study("examples/study_straight_B.ini", trials=200, out="study-B")
     >>> s.summary["criteria"]["deviation_front_pct <= 6"]["wilson95"]
     """
-    return Study(config, trials, threads, seed, out, set, resume, target_ci).run(
+    return Study(config, trials, threads, seed, out, set, resume, target_ci, force).run(
         progress=progress, trajectories=trajectories, figures=figures)
 
 

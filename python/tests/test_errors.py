@@ -21,8 +21,13 @@ ROAD_CASES = [
     (["--dx", "0.3"], dict(dx=0.3)),
     (["--waviness", "12"], dict(waviness=12)),
     (["--band", "3:2"], dict(band=(3, 2))),
-    (["--class", "B", "--max-memory", "0.001"], dict(cls="B", max_memory=0.001)),
+    # passes the CLI's own sample-count check (8 bytes a sample: 0.061 MiB), refused by the
+    # library's (profile, cells and work arrays: 0.37 MiB)
+    (["--class", "B", "--max-memory", "0.1"], dict(cls="B", max_memory=0.1)),
 ]
+
+# a memory-limit message names the option that raises the limit: the CLI's, or the keyword
+CLI_OPTION_NAMES = [("with --max-memory MiB", "with max_memory (MiB)")]
 
 
 @pytest.mark.parametrize("args,kwargs", ROAD_CASES)
@@ -31,6 +36,8 @@ def test_road_bad_input(cli, tmp_path, capfd, args, kwargs):
     capfd.readouterr()
     with pytest.raises(terramc.Error) as e:
         terramc.road(length=400, **kwargs)
+    for cli_name, py_name in CLI_OPTION_NAMES:
+        msg = msg.replace(cli_name, py_name)
     assert str(e.value) == e.value.message == msg
     assert isinstance(e.value, (terramc.InvalidArgument, terramc.LimitExceeded))
     assert e.value.code in (terramc.InvalidArgument.code, terramc.LimitExceeded.code)

@@ -62,6 +62,13 @@ def test_summary_and_table_same_as_cli(cli_study, ex, tmp_path, threads):
     assert list(t["trial"]) == list(range(TRIALS)) and t["ok"].all()
     for name in s.param_names + s.metric_names:
         assert np.array_equal(t[name], np.array([rows[i][name] for i in range(TRIALS)])), name
+    # the directory is locked while the study lives, as during `terramc run`
+    assert ".terramc.lock" in os.listdir(tmp_path / "s")
+    with pytest.raises(terramc.InvalidArgument, match="in use"):
+        terramc.study(ex("study_straight_B.ini"), trials=TRIALS, out=str(tmp_path / "s"),
+                      force=True)
+    s.close()
+    assert s.metric(s.metric_names[0])["n"] == TRIALS  # the outcome outlives close()
     # what `terramc run` writes besides: the first trials' trajectories
     assert sorted(os.listdir(tmp_path / "s")) == sorted(os.listdir(cli_study))
 

@@ -114,7 +114,8 @@ def test_1000_loops_keep_rss_flat(ex, tmp_path):
     def studies(n):
         for i in range(n):
             s = terramc.study(ex("study_straight_B.ini"), trials=1, threads=1,
-                              out=str(tmp_path / "s"), set=SHORT, trajectories=False)
+                              out=str(tmp_path / "s"), set=SHORT, trajectories=False,
+                              force=True)
             s.summary, s.table
             del s
 
