@@ -114,91 +114,6 @@ tm_status tm_parse_number(const char *text, double *value)
     return TM_OK;
 }
 
-tm_status tm_read_input_file(const char *path, size_t max_bytes, char **text, size_t *len,
-                             tm_error *err)
-{
-    char q[600];
-    *text = NULL;
-    if (len)
-        *len = 0;
-    tm_text_escape(path, q, sizeof q);
-    /* O_NONBLOCK: opening a FIFO must not wait for a writer; cleared before reading */
-    int fd = open(path, O_RDONLY | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-    if (fd < 0)
-        return tm_error_set(err, errno == ENOMEM ? TM_ENOMEM : TM_EIO, "cannot read '%s': %s", q,
-                            strerror(errno));
-    struct stat st;
-    if (fstat(fd, &st) != 0) {
-        int e = errno;
-        close(fd);
-        return tm_error_set(err, TM_EIO, "cannot read '%s': %s", q, strerror(e));
-    }
-    if (!S_ISREG(st.st_mode)) {
-        close(fd);
-        return tm_error_set(err, TM_EFORMAT, "'%s' is %s, not a regular file", q,
-                            S_ISDIR(st.st_mode)    ? "a directory"
-                            : S_ISCHR(st.st_mode)  ? "a character device"
-                            : S_ISBLK(st.st_mode)  ? "a block device"
-                            : S_ISFIFO(st.st_mode) ? "a FIFO"
-                            : S_ISSOCK(st.st_mode) ? "a socket"
-                                                   : "a special file");
-    }
-    if (st.st_size < 0 || (uintmax_t)st.st_size > max_bytes) {
-        close(fd);
-        return tm_error_set(err, TM_ELIMIT, "'%s' is %jd bytes, more than the limit of %zu bytes "
-                            "for this file", q, (intmax_t)st.st_size, max_bytes);
-    }
-    int fl = fcntl(fd, F_GETFL);
-    if (fl != -1)
-        (void)fcntl(fd, F_SETFL, fl & ~O_NONBLOCK);
-    size_t cap = (size_t)st.st_size + 1, n = 0;
-    char *buf = malloc(cap + 1);
-    if (!buf) {
-        close(fd);
-        return tm_error_set(err, TM_ENOMEM, "out of memory reading '%s'", q);
-    }
-    for (;;) {
-        /* read one byte past the size seen by fstat: a file that grows is caught */
-        ssize_t got = read(fd, buf + n, cap - n);
-        if (got < 0) {
-            if (errno == EINTR)
-                continue;
-            int e = errno;
-            free(buf);
-            close(fd);
-            return tm_error_set(err, TM_EIO, "cannot read '%s': %s", q, strerror(e));
-        }
-        if (got == 0)
-            break;
-        n += (size_t)got;
-        if (n > max_bytes) {
-            free(buf);
-            close(fd);
-            return tm_error_set(err, TM_ELIMIT, "'%s' is more than the limit of %zu bytes for "
-                                "this file", q, max_bytes);
-        }
-        if (n == cap) {
-            size_t nc = cap * 2 > max_bytes + 1 ? max_bytes + 1 : cap * 2;
-            if (nc <= cap)
-                nc = cap + 1;
-            char *nb = realloc(buf, nc + 1);
-            if (!nb) {
-                free(buf);
-                close(fd);
-                return tm_error_set(err, TM_ENOMEM, "out of memory reading '%s'", q);
-            }
-            buf = nb;
-            cap = nc;
-        }
-    }
-    close(fd);
-    buf[n] = '\0';
-    *text = buf;
-    if (len)
-        *len = n;
-    return TM_OK;
-}
-
 /* ---------------------------------------------------------------- configuration */
 
 tm_status tm_config_create(tm_config **cfg)
@@ -465,7 +380,7 @@ static tm_status load_into(tm_config *c, const char *path, tm_error *err)
 {
     char *text = NULL;
     size_t len = 0;
-    tm_status st = tm_read_input_file(path, TM_CONFIG_MAX_BYTES, &text, &len, err);
+    tm_status st = tm_read_input_file(path, "an INI file", TM_CONFIG_MAX_BYTES, &text, &len, err);
     if (st != TM_OK)
         return st;
     char qpath[600];

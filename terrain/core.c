@@ -16,6 +16,7 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include <limits.h>
 #include <sys/stat.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -341,54 +342,60 @@ void tm_atomic_abort(tm_atomic_file *f)
 
 /* ------------------------------------------------------------------ bounded input files */
 
-/* "1 GiB", "256 MiB" or "N bytes". */
+/* A byte count as "1 GiB (1073741824 bytes)", "64 KiB (65536 bytes)" or "N bytes". */
 static void size_text(long long b, char *buf, size_t len)
 {
-    if (b >= (1LL << 30) && b % (1LL << 30) == 0)
-        snprintf(buf, len, "%lld GiB", b >> 30);
-    else if (b >= (1LL << 20) && b % (1LL << 20) == 0)
-        snprintf(buf, len, "%lld MiB", b >> 20);
-    else
-        snprintf(buf, len, "%lld bytes", b);
+    static const char *const unit[] = {"GiB", "MiB", "KiB"};
+    for (int k = 0; k < 3; k++) {
+        long long u = 1LL << (30 - 10 * k);
+        if (b >= u && b % u == 0) {
+            snprintf(buf, len, "%lld %s (%lld bytes)", b / u, unit[k], b);
+            return;
+        }
+    }
+    snprintf(buf, len, "%lld bytes", b);
 }
 
 tm_status tm__input_too_large(const char *path, const char *what, long long max_bytes,
                               tm_error *err)
 {
-    char lim[32];
+    char lim[64], q[600];
     size_text(max_bytes, lim, sizeof lim);
-    return tm_error_set(err, TM_ELIMIT, "'%s' holds more than %lld bytes, over the limit of %s "
-                        "for %s", path, max_bytes, lim, what);
+    tm_text_escape(path, q, sizeof q);
+    return tm_error_set(err, TM_ELIMIT, "'%s' holds more than the limit of %s for %s", q, lim,
+                        what);
 }
 
 tm_status tm__open_input(const char *path, const char *what, long long max_bytes, FILE **out,
                          tm_error *err)
 {
     *out = NULL;
+    char q[600]; /* the path as quoted in messages: control bytes escaped */
+    tm_text_escape(path, q, sizeof q);
     /* O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer. */
     int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
     if (fd < 0) {
         int e = errno;
         tm_status st = e == ENOMEM ? TM_ENOMEM : path_errno(e) ? TM_EINVAL : TM_EIO;
-        return tm_error_set(err, st, "cannot read '%s': %s", path, strerror(e));
+        return tm_error_set(err, st, "cannot read '%s': %s", q, strerror(e));
     }
     struct stat sb;
     if (fstat(fd, &sb) != 0) {
         int e = errno;
         close(fd);
-        return tm_error_set(err, TM_EIO, "cannot read '%s': %s", path, strerror(e));
+        return tm_error_set(err, TM_EIO, "cannot read '%s': %s", q, strerror(e));
     }
     if (!S_ISREG(sb.st_mode)) {
         close(fd);
-        return tm_error_set(err, TM_EINVAL, "cannot read '%s': it is %s; expected %s (a regular "
-                            "file)", path, file_kind(sb.st_mode), what);
+        return tm_error_set(err, TM_EINVAL, "'%s' is %s, not a regular file (expected %s)", q,
+                            file_kind(sb.st_mode), what);
     }
     if ((long long)sb.st_size > max_bytes) {
         close(fd);
-        char lim[32];
+        char lim[64];
         size_text(max_bytes, lim, sizeof lim);
-        return tm_error_set(err, TM_ELIMIT, "'%s' is %lld bytes, over the limit of %s (%lld "
-                            "bytes) for %s", path, (long long)sb.st_size, lim, max_bytes, what);
+        return tm_error_set(err, TM_ELIMIT, "'%s' is %lld bytes, over the limit of %s for %s", q,
+                            (long long)sb.st_size, lim, what);
     }
     int fl = fcntl(fd, F_GETFL);
     if (fl != -1)
@@ -397,9 +404,62 @@ tm_status tm__open_input(const char *path, const char *what, long long max_bytes
     if (!fp) {
         int e = errno;
         close(fd);
-        return tm_error_set(err, e == ENOMEM ? TM_ENOMEM : TM_EIO, "cannot read '%s': %s", path,
+        return tm_error_set(err, e == ENOMEM ? TM_ENOMEM : TM_EIO, "cannot read '%s': %s", q,
                             strerror(e));
     }
     *out = fp;
+    return TM_OK;
+}
+
+tm_status tm_read_input_file(const char *path, const char *what, size_t max_bytes, char **text,
+                             size_t *len, tm_error *err)
+{
+    *text = NULL;
+    if (len)
+        *len = 0;
+    long long lim = max_bytes > (size_t)LLONG_MAX ? LLONG_MAX : (long long)max_bytes;
+    FILE *fp = NULL;
+    tm_status st = tm__open_input(path, what, lim, &fp, err);
+    if (st != TM_OK)
+        return st;
+    char q[600];
+    tm_text_escape(path, q, sizeof q);
+    size_t n = 0, cap = 0;
+    char *buf = NULL;
+    for (;;) {
+        if (n + 4096 + 1 > cap) {
+            size_t nc = cap ? 2 * cap : 8192;
+            char *nb = realloc(buf, nc);
+            if (!nb) {
+                free(buf);
+                fclose(fp);
+                return tm_error_set(err, TM_ENOMEM, "out of memory reading '%s'", q);
+            }
+            buf = nb;
+            cap = nc;
+        }
+        size_t got = fread(buf + n, 1, 4096, fp);
+        n += got;
+        /* counted as read, not as fstat saw it: a file that grows is caught */
+        if (n > max_bytes) {
+            free(buf);
+            fclose(fp);
+            return tm__input_too_large(path, what, lim, err);
+        }
+        if (got < 4096) {
+            if (ferror(fp)) {
+                int e = errno;
+                free(buf);
+                fclose(fp);
+                return tm_error_set(err, TM_EIO, "cannot read '%s': %s", q, strerror(e));
+            }
+            break;
+        }
+    }
+    fclose(fp);
+    buf[n] = '\0';
+    *text = buf;
+    if (len)
+        *len = n;
     return TM_OK;
 }

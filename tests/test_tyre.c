@@ -551,7 +551,7 @@ static void test_read_errors(void **state)
     (void)state;
     tm_tir *t = NULL;
     tm_error err;
-    assert_int_equal(tm_tir_read("/nonexistent/x.tir", &t, &err), TM_EIO);
+    assert_int_equal(tm_tir_read("/nonexistent/x.tir", &t, &err), TM_EINVAL);
     assert_null(t);
     assert_non_null(strstr(err.message, "/nonexistent/x.tir"));
     assert_int_equal(tm_tir_read(NULL, &t, &err), TM_EINVAL);
@@ -584,10 +584,10 @@ static void test_read_errors(void **state)
     assert_non_null(strstr(err.message, "NUL"));
     remove(path);
     /* not a regular file: refused without reading (issue #16 case 3) */
-    assert_int_equal(tm_tir_read("/dev/zero", &t, &err), TM_EFORMAT);
+    assert_int_equal(tm_tir_read("/dev/zero", &t, &err), TM_EINVAL);
     assert_null(t);
     assert_non_null(strstr(err.message, "'/dev/zero' is a character device, not a regular file"));
-    assert_int_equal(tm_tir_read(dir, &t, &err), TM_EFORMAT);
+    assert_int_equal(tm_tir_read(dir, &t, &err), TM_EINVAL);
     assert_non_null(strstr(err.message, "is a directory"));
     /* the size limit, 2 MiB: at the limit read (comments), one byte more refused */
     const size_t lim = 2u << 20;
@@ -605,7 +605,7 @@ static void test_read_errors(void **state)
     fputc('\n', f);
     fclose(f);
     assert_int_equal(tm_tir_read(path, &t, &err), TM_ELIMIT);
-    assert_non_null(strstr(err.message, "more than the limit of 2097152 bytes"));
+    assert_non_null(strstr(err.message, "the limit of 2 MiB (2097152 bytes) for a .tir tyre file"));
     free(big);
     remove(path);
     rmdir(dir);

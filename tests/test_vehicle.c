@@ -410,17 +410,17 @@ static void test_ini_reader(void **state)
     expect_load_error(dir, "[road\n", "bad.ini:1: not an INI line", NULL);
 
     /* not a regular file, too large */
-    assert_int_equal(tm_config_load("/dev/zero", &c, &e), TM_EFORMAT);
+    assert_int_equal(tm_config_load("/dev/zero", &c, &e), TM_EINVAL);
     assert_non_null(strstr(e.message, "'/dev/zero' is a character device, not a regular file"));
-    assert_int_equal(tm_config_load(dir, &c, &e), TM_EFORMAT);
+    assert_int_equal(tm_config_load(dir, &c, &e), TM_EINVAL);
     assert_non_null(strstr(e.message, "is a directory"));
-    assert_int_equal(tm_config_load("/nonexistent/x.ini", &c, &e), TM_EIO);
+    assert_int_equal(tm_config_load("/nonexistent/x.ini", &c, &e), TM_EINVAL);
     assert_null(c);
     char *big = malloc(TM_CONFIG_MAX_BYTES + 2);
     memset(big, ';', TM_CONFIG_MAX_BYTES + 1);
     big[TM_CONFIG_MAX_BYTES] = '\n';
     assert_int_equal(load_text(dir, "big.ini", big, TM_CONFIG_MAX_BYTES + 1, &c, &e), TM_ELIMIT);
-    assert_non_null(strstr(e.message, "more than the limit of 65536 bytes"));
+    assert_non_null(strstr(e.message, "the limit of 64 KiB (65536 bytes) for an INI file"));
     assert_int_equal(load_text(dir, "big.ini", big, TM_CONFIG_MAX_BYTES, &c, &e), TM_OK); /* at the limit */
     tm_config_free(c);
     free(big);

@@ -534,7 +534,7 @@ tm_status tm_tir_read(const char *path, tm_tir **tir, tm_error *err)
         return tm_error_set(err, TM_EINVAL, "tm_tir_read: NULL argument");
     char *buf = NULL;
     size_t n = 0;
-    tm_status st = tm_read_input_file(path, TIR_MAX_BYTES, &buf, &n, err);
+    tm_status st = tm_read_input_file(path, "a .tir tyre file", TIR_MAX_BYTES, &buf, &n, err);
     if (st != TM_OK)
         return st;
     if (memchr(buf, '\0', n)) {

@@ -186,12 +186,14 @@ const char *tm_text_escape(const char *text, char *buf, size_t len);
 
 /**
  * Read a whole input file: a regular file (a directory, device, FIFO or socket is refused
- * with TM_EFORMAT without reading it) of at most max_bytes (TM_ELIMIT when larger). *text
- * (caller frees) is NUL-terminated, *len (optional) its length; NUL bytes inside are kept.
- * TM_EIO with the reason when the file cannot be opened or read, TM_ENOMEM.
+ * with TM_EINVAL without being read) of at most max_bytes (TM_ELIMIT when larger, counted as
+ * read). what names the format in messages ("an INI file"). *text (caller frees) is
+ * NUL-terminated, *len (optional) its length; NUL bytes inside are kept. TM_EINVAL when the
+ * path cannot be used (missing, not permitted), TM_EIO with the reason when reading fails,
+ * TM_ENOMEM. The path is quoted in messages with its control bytes escaped.
  */
-tm_status tm_read_input_file(const char *path, size_t max_bytes, char **text, size_t *len,
-                             tm_error *err);
+tm_status tm_read_input_file(const char *path, const char *what, size_t max_bytes, char **text,
+                             size_t *len, tm_error *err);
 
 /** Canonical text of the configuration ("[section]\nkey = value\n" in a fixed order, after
  *  overrides): the fingerprint of a study. Caller frees. */

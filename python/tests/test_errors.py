@@ -83,12 +83,13 @@ def test_missing_ini(cli, tmp_path):
     cwd = os.getcwd()
     os.chdir(tmp_path)
     try:
-        with pytest.raises(terramc.FileError) as e:
+        with pytest.raises(terramc.InvalidArgument) as e:
             terramc.trial("nope.ini")
     finally:
         os.chdir(cwd)
+    # a path that cannot be used is bad input (TM_EINVAL, the CLI's exit 2), as for every
+    # reader; FileError is for a machine's failure to read or write
     assert str(e.value) == msg == "cannot read 'nope.ini': No such file or directory"
-    assert isinstance(e.value, OSError)
     assert listing(tmp_path) == []
 
 
