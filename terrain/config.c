@@ -16,6 +16,7 @@
 #include <ini.h>
 
 #include <errno.h>
+#include <stdarg.h>
 #include <fcntl.h>
 #include <math.h>
 #include <stdint.h>
@@ -197,13 +198,19 @@ typedef struct reader {
     char err_msg[400];
 } reader;
 
-static void reader_fail(reader *r, tm_status st, const char *fmt, int a, int b)
+static void reader_fail(reader *r, tm_status st, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+static void reader_fail(reader *r, tm_status st, const char *fmt, ...)
 {
     if (r->err_line)
         return;
     r->err_line = r->line;
     r->err_st = st;
-    snprintf(r->err_msg, sizeof r->err_msg, fmt, a, b);
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(r->err_msg, sizeof r->err_msg, fmt, ap);
+    va_end(ap);
 }
 
 /*
@@ -261,6 +268,15 @@ static char *read_line(char *buf, int size, void *stream)
     buf[n + 1] = '\0';
     if (n > 0 && s[0] == '[') {
         const char *close = memchr(s, ']', n);
+        const char *after = close ? close + 1 : NULL;
+        while (after && after < s + n && (*after == ' ' || *after == '\t' || *after == '\r'))
+            after++;
+        if (after && after < s + n && *after != ';' && *after != '#') {
+            /* inih ignores what follows ']': "[vehicle] mass = 5" would lose its setting */
+            reader_fail(r, TM_EFORMAT, "text after the section header's ']' (a section header "
+                        "stands alone on its line, a comment may follow after ';')");
+            return NULL;
+        }
         if (close) {
             if (r->nh == r->caph) {
                 size_t nc = r->caph ? 2 * r->caph : 16;
@@ -453,7 +469,8 @@ tm_status tm_config_load(const char *path, tm_config **out, tm_error *err)
                 /* the vehicle file's entries first, so the main file overrides them */
                 if (st == TM_OK && reserve(c, inc->n) != 0)
                     st = tm_error_set(err, TM_ENOMEM, "out of memory");
-                if (st == TM_OK) {
+                if (st == TM_OK && inc->n > 0) { /* an empty vehicle file adds nothing
+                                                  * (and memcpy from its NULL table is UB) */
                     memmove(c->e + inc->n, c->e, c->n * sizeof *c->e);
                     memcpy(c->e, inc->e, inc->n * sizeof *c->e);
                     c->n += inc->n;
