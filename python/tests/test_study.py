@@ -120,7 +120,18 @@ def rows_in(d):
         return sum(1 for _ in f) - 1
 
 
-def test_sigint_from_progress_callback_then_resume(ex, tmp_path):
+@pytest.fixture
+def python_sigint():
+    """Python's own SIGINT handler during the test. A non-interactive shell starts a
+    background job (`cmd &`, as a CI runner may) with SIGINT ignored, and Python leaves an
+    inherited SIG_IGN in place, so Ctrl-C could never reach the process; an interactive user
+    always has Python's default_int_handler."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
+def test_sigint_from_progress_callback_then_resume(ex, tmp_path, python_sigint):
     n = 40
     out = str(tmp_path / "s")
     sent = []
@@ -144,7 +155,7 @@ def test_sigint_from_progress_callback_then_resume(ex, tmp_path):
     assert strip(r.summary) == strip(full_summary(ex, tmp_path, n))
 
 
-def test_sigint_from_a_timer_thread_then_resume(ex, tmp_path):
+def test_sigint_from_a_timer_thread_then_resume(ex, tmp_path, python_sigint):
     n = 60
     out = str(tmp_path / "s")
     timers = []
